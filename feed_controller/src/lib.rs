@@ -1,0 +1,20 @@
+//! The feed axis controllers of the paper, as a plain library: no DDS, no async, no allocation in
+//! the per-step path.
+//!
+//! - [`design`]: the design functions (controllability, Ackermann, the reduced-order observer of
+//!   Section 2.2, reference gain, zero-order-hold discretisation), pure and tested against the paper.
+//! - [`law`]: the control laws, each a small state machine with `update` per sample:
+//!   pole placement + reduced-order observer (Section 2) and MRAC (Section 3, two structures).
+//! - [`reference`]: the reference generator (hold, step, ramp, sine) with analytic derivatives.
+//! - [`supervisor`]: what a node runs each cycle: reference, active law, saturation, bumpless switching.
+//! - [`params`]: the feed_controller parameter table and the validated configuration built from it.
+//!
+//! Units: the boundary of this crate is SI (metres, volts, seconds), as on the topics. The laws work
+//! in the paper's units (millimetres, volts) so that their gains and adaptive parameters read like
+//! the paper's numbers; the supervisor converts.
+
+pub mod design;
+pub mod law;
+pub mod params;
+pub mod reference;
+pub mod supervisor;

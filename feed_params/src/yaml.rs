@@ -1,0 +1,142 @@
+//! ROS 2 params-file YAML: `node_name: {ros__parameters: {...}}` sections (also `/**`, `/ns/node`),
+//! nested maps flattened to dotted names as rclcpp does (`friction: {coulomb: 0.2}` is
+//! `friction.coulomb`).
+
+use crate::Value;
+use serde_yaml::Value as Yaml;
+use std::borrow::Cow;
+use std::path::Path;
+
+/// Converts one YAML scalar or list, as `-p name:=value` and params files give it.
+pub fn yaml_to_value(y: &Yaml) -> Result<Value, String> {
+    match y {
+        Yaml::Bool(b) => Ok(Value::Bool(*b)),
+        Yaml::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => Ok(Value::Integer(i)),
+            (None, Some(f)) => Ok(Value::Double(f)),
+            _ => Err(format!("number {n} does not fit a 64-bit parameter")),
+        },
+        Yaml::String(s) => Ok(Value::string(s.clone())),
+        Yaml::Sequence(items) => items
+            .iter()
+            .map(|item| match item {
+                Yaml::Number(n) => n.as_f64().ok_or_else(|| format!("{n} is not a double")),
+                other => Err(format!("arrays must hold numbers, found {other:?}")),
+            })
+            .collect::<Result<Vec<f64>, String>>()
+            .map(|v| Value::DoubleArray(Cow::Owned(v))),
+        Yaml::Null => Err("a parameter cannot be null".into()),
+        other => Err(format!("unsupported parameter value {other:?}")),
+    }
+}
+
+fn flatten(prefix: &str, y: &Yaml, out: &mut Vec<(String, Value)>) -> Result<(), String> {
+    match y {
+        Yaml::Mapping(map) => {
+            for (k, v) in map {
+                let key = match k {
+                    Yaml::String(s) => s.clone(),
+                    other => return Err(format!("parameter names must be strings, found {other:?}")),
+                };
+                let name = if prefix.is_empty() { key } else { format!("{prefix}.{key}") };
+                flatten(&name, v, out)?;
+            }
+            Ok(())
+        }
+        leaf => {
+            let v = yaml_to_value(leaf).map_err(|e| format!("{prefix}: {e}"))?;
+            out.push((prefix.to_string(), v));
+            Ok(())
+        }
+    }
+}
+
+fn section_matches(key: &str, node: &str, namespace: &str) -> bool {
+    let ns = namespace.trim_end_matches('/');
+    let fq = format!("{ns}/{node}");
+    key == "/**"
+        || key == format!("/**/{node}")
+        || key == fq
+        || key.trim_start_matches('/') == fq.trim_start_matches('/')
+        || (ns.is_empty() && key == node)
+}
+
+/// The parameters a params file gives the node `node` in `namespace` ("/" for the root), wildcard
+/// sections first, then the node's own, in file order (later entries win when applied in order).
+pub fn parse_params_yaml(text: &str, node: &str, namespace: &str) -> Result<Vec<(String, Value)>, String> {
+    let doc: Yaml = serde_yaml::from_str(text).map_err(|e| format!("not valid YAML: {e}"))?;
+    let Yaml::Mapping(sections) = doc else {
+        return Err("a params file is a mapping of node names to {ros__parameters: ...}".into());
+    };
+    let mut wildcard = Vec::new();
+    let mut own = Vec::new();
+    for (key, body) in &sections {
+        let Yaml::String(key) = key else { continue };
+        if !section_matches(key, node, namespace) {
+            continue;
+        }
+        let Some(params) = body.get("ros__parameters") else {
+            return Err(format!("section '{key}' has no ros__parameters"));
+        };
+        let target = if key.starts_with("/**") { &mut wildcard } else { &mut own };
+        flatten("", params, target).map_err(|e| format!("section '{key}': {e}"))?;
+    }
+    wildcard.extend(own);
+    Ok(wildcard)
+}
+
+/// `parse_params_yaml` on a file, with the file's name in every error.
+pub fn load_params_file(path: &Path, node: &str, namespace: &str) -> Result<Vec<(String, Value)>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    parse_params_yaml(&text, node, namespace).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FILE: &str = r#"
+/**:
+  ros__parameters:
+    rate_hz: 2000
+feed_controller:
+  ros__parameters:
+    controller: mrac
+    mrac:
+      structure: relative_degree_3
+    observer.poles: [-200, -200.5]
+feed_plant_sim:
+  ros__parameters:
+    friction: {coulomb: 0.0}
+"#;
+
+    #[test]
+    fn sections_are_selected_and_flattened() {
+        let p = parse_params_yaml(FILE, "feed_controller", "/").unwrap();
+        assert_eq!(
+            p,
+            vec![
+                ("rate_hz".to_string(), Value::Integer(2000)),
+                ("controller".to_string(), Value::string("mrac")),
+                ("mrac.structure".to_string(), Value::string("relative_degree_3")),
+                ("observer.poles".to_string(), Value::DoubleArray(vec![-200.0, -200.5].into())),
+            ]
+        );
+        let p = parse_params_yaml(FILE, "feed_plant_sim", "/").unwrap();
+        assert_eq!(p[1], ("friction.coulomb".to_string(), Value::Double(0.0)));
+    }
+
+    #[test]
+    fn namespaced_sections() {
+        let f = "/arm1/feed_controller:\n  ros__parameters:\n    rate_hz: 500.0\n";
+        assert_eq!(parse_params_yaml(f, "feed_controller", "/arm1").unwrap().len(), 1);
+        assert!(parse_params_yaml(f, "feed_controller", "/").unwrap().is_empty());
+    }
+
+    #[test]
+    fn malformed_files_say_why() {
+        assert!(parse_params_yaml("[1, 2", "n", "/").unwrap_err().contains("YAML"));
+        assert!(parse_params_yaml("n: {x: 1}", "n", "/").unwrap_err().contains("ros__parameters"));
+        assert!(parse_params_yaml("n: {ros__parameters: {a: [x]}}", "n", "/").unwrap_err().contains("numbers"));
+    }
+}

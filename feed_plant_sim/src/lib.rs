@@ -1,0 +1,1 @@
+//! feed_plant_sim

@@ -1,0 +1,1 @@
+//! feed_report
