@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Every test of the project, from a fresh clone: one shared release build, the Rust unit and
+# integration tests (including the ones that start the real nodes over DDS), then the Python tests
+# against real rclpy (ROS 2 Kilted from PyPI) and the independent bag readers.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+export CARGO_TERM_COLOR=never
+start=$(date +%s)
+step() { printf '\n=== %s (%ds) ===\n' "$*" $(( $(date +%s) - start )); }
+
+step "cargo build (release, whole workspace)"
+cargo build --release --workspace --all-targets
+export FEED_BIN_DIR="$root/target/release"
+
+step "Rust tests"
+cargo test --release --workspace --no-fail-fast 2>&1 | tee tests/.rust-tests.log
+rust_status=${PIPESTATUS[0]}
+
+step "Python environment (rclpy, feed_msgs interface build, bag readers)"
+bash tests/setup_python.sh
+# shellcheck disable=SC1091
+source build/env.sh
+
+step "Python tests (real rclpy peer, bag readers)"
+set +e
+"$root/.venv/bin/python" -m pytest -q tests/rclpy tests/bag
+py_status=$?
+set -e
+
+step "done"
+rust_summary=$(grep -E '^test result:' tests/.rust-tests.log | awk '{p+=$4; f+=$6} END {print p+0, f+0}')
+echo "rust: $rust_summary (passed failed)"
+[ "$rust_status" -eq 0 ] && [ "$py_status" -eq 0 ]
