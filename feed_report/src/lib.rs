@@ -16,7 +16,7 @@
 
 pub mod error;
 pub mod metrics;
-
+pub mod plot;
 pub mod series;
 
 pub use error::ReportError;
@@ -24,5 +24,5 @@ pub use metrics::{
     CommandMetrics, ErrorStats, LatencyMetrics, Metrics, MetricsOptions, ModelErrorMetrics,
     SegmentMetrics, TrackingErrorMetrics, DEFAULT_WINDOW_S, MODEL_ERROR_LEVEL_M,
 };
-
+pub use plot::{plot_png, plot_png_sized, PLOT_HEIGHT_PX, PLOT_WIDTH_PX};
 pub use series::{Sample, Segment, Series, MAX_THETA};
