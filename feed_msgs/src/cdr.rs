@@ -64,17 +64,39 @@ pub fn try_to_cdr_into<T: Serialize>(msg: &T, buf: &mut Vec<u8>) -> Result<(), C
 
 /// Decodes a message from its encapsulated CDR bytes (little- or big-endian plain CDR).
 ///
-/// Trailing bytes are accepted only as alignment padding: the count the options field declares
-/// (XTypes: its low two bits), or up to 3 zero bytes; anything more is an error.
+/// Bytes after the complete message are ignored: rclpy's `serialize_message` (rmw_fastrtps)
+/// sizes its output by an estimate and leaves a few unwritten bytes at the end (seen: 4 to 8,
+/// e.g. after an empty trailing sequence), and rosbag2 records them as they are. Use
+/// [`from_cdr_exact`] to refuse them. Truncated or invalid data is an error.
 pub fn from_cdr<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {
+    from_cdr_prefix(bytes).map(|(v, _)| v)
+}
+
+/// As [`from_cdr`], but bytes after the message are an error ([`CdrError::TrailingBytes`]),
+/// except the padding the options field declares (XTypes: its low two bits).
+pub fn from_cdr_exact<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {
+    let (value, used) = from_cdr_prefix::<T>(bytes)?;
+    let declared_padding = (bytes[3] & 0x03) as usize;
+    let rest = bytes.len() - used;
+    if rest > declared_padding {
+        return Err(CdrError::TrailingBytes {
+            type_name: std::any::type_name::<T>(),
+            count: rest,
+            payload_len: bytes.len() - 4,
+        });
+    }
+    Ok(value)
+}
+
+/// Decodes the message at the start of `bytes`; returns it and the number of bytes it used
+/// (header included).
+pub fn from_cdr_prefix<T: DeserializeOwned>(bytes: &[u8]) -> Result<(T, usize), CdrError> {
     let type_name = std::any::type_name::<T>();
     if bytes.len() < 4 {
         return Err(CdrError::MissingHeader { len: bytes.len() });
     }
-    let kind = [bytes[0], bytes[1]];
-    let declared_padding = (bytes[3] & 0x03) as usize;
     let payload = &bytes[4..];
-    let result = match kind {
+    let result = match [bytes[0], bytes[1]] {
         ENCAPSULATION_CDR_LE => cdr_encoding::from_bytes::<T, LittleEndian>(payload),
         ENCAPSULATION_CDR_BE => cdr_encoding::from_bytes::<T, BigEndian>(payload),
         found => return Err(CdrError::UnsupportedEncapsulation { found }),
@@ -83,10 +105,5 @@ pub fn from_cdr<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {
         cdr_encoding::Error::Eof => CdrError::Truncated { type_name, payload_len: payload.len() },
         source => CdrError::Invalid { type_name, source },
     })?;
-    let rest = &payload[used..];
-    let padding_ok = rest.len() <= declared_padding || (rest.len() < 4 && rest.iter().all(|&b| b == 0));
-    if !padding_ok {
-        return Err(CdrError::TrailingBytes { type_name, count: rest.len(), payload_len: payload.len() });
-    }
-    Ok(value)
+    Ok((value, used + 4))
 }

@@ -19,7 +19,7 @@ mod type_hash;
 mod type_name;
 mod types;
 
-pub use cdr::{from_cdr, to_cdr, to_cdr_into, try_to_cdr_into, CdrError, ENCAPSULATION_CDR_BE, ENCAPSULATION_CDR_LE};
+pub use cdr::{from_cdr, from_cdr_exact, from_cdr_prefix, to_cdr, to_cdr_into, try_to_cdr_into, CdrError, ENCAPSULATION_CDR_BE, ENCAPSULATION_CDR_LE};
 pub use spec::{MsgSpec, SpecError};
 pub use type_hash::{type_hash_of, TypeHashError};
 pub use type_name::{split_type_name, TypeName, TypeNameError};
