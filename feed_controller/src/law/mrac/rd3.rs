@@ -1,0 +1,557 @@
+//! Direct MRAC for the relative-degree-3 position plant (Ioannou & Sun, normalised gradient with a
+//! bilinear parametric model): see the module documentation of `law::mrac`.
+
+use nalgebra::{Matrix2, Matrix5, SMatrix, Vector2, Vector3, Vector5, Vector6};
+
+use super::zoh::{poly_from_real_poles, unity_dc_lowpass, zoh, Zoh};
+use super::{
+    check, check_period, initial_theta, project_onto_ball, validate_common, DerivativeFilter,
+    MracConfigError, DEFAULT_THETA_NORM_MAX, MRAC_THETA_CAPACITY,
+};
+use crate::law::{ControlLaw, LawOutput, ReferenceMm};
+
+/// `θ = [c0, θ1 (2), θ3, θ2 (2)]`, the order of the regressor `ω = [r, ω1, y, ω2]`.
+const THETA_LEN: usize = 6;
+/// Wm applied to the regressor components other than r (φ = −Wm·ω; Wm·r is the reference
+/// model's own output) and, in the last column, to the applied u (uf = Wm·u).
+const WM_BANK: usize = THETA_LEN;
+/// Bank columns fed by sampled signals (ramped between samples); the last one (u) is held.
+const WM_BANK_SAMPLED: usize = WM_BANK - 1;
+
+/// Configuration of the relative-degree-3 structure. Parameter names of the node in brackets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MracRd3Config {
+    /// M(s) = a0/(s² + a1 s + a0) [mrac.reference_model.a1, default 600 1/s].
+    pub reference_model_a1: f64,
+    /// [mrac.reference_model.a0, default 108900 1/s²].
+    pub reference_model_a0: f64,
+    /// [mrac.adaptation_enabled, default true]; false freezes θ and ρ.
+    pub adaptation_enabled: bool,
+    /// θ(0) = [c0, θ1(2), θ3, θ2(2)]: the first `theta_initial_len` values [mrac.theta_initial].
+    pub theta_initial: [f64; MRAC_THETA_CAPACITY],
+    /// 0 (θ(0) = 0) or 6.
+    pub theta_initial_len: usize,
+    /// σ of the σ-modification [mrac.leakage, default 0 = off].
+    pub leakage: f64,
+    /// Radius of the θ projection, also the bound on |ρ| [mrac.theta_norm_max, default 1000].
+    pub theta_norm_max: f64,
+    /// Double root pf of Λ(s) = (s + pf)² [mrac.rd3.filter_pole, default 300 1/s].
+    pub filter_pole: f64,
+    /// Extra pole pm of Wm = M(s)·pm/(s + pm) [mrac.rd3.model_pole, default 1000 1/s].
+    pub model_pole: f64,
+    /// Γ = diag(...) [mrac.rd3.adaptation_gains, default [0.2, 20, 20, 0.2, 0.2, 0.2]].
+    pub adaptation_gains: [f64; THETA_LEN],
+    /// γ of the ρ law [mrac.rd3.rho_gain, default 2].
+    pub rho_gain: f64,
+    /// ρ(0) [mrac.rd3.rho_initial, default 0.03224 = half of ρ* = kp/km].
+    pub rho_initial: f64,
+}
+
+impl Default for MracRd3Config {
+    fn default() -> Self {
+        MracRd3Config {
+            reference_model_a1: 600.0,
+            reference_model_a0: 108_900.0,
+            adaptation_enabled: true,
+            theta_initial: [0.0; MRAC_THETA_CAPACITY],
+            theta_initial_len: 0,
+            leakage: 0.0,
+            theta_norm_max: DEFAULT_THETA_NORM_MAX,
+            filter_pole: 300.0,
+            model_pole: 1000.0,
+            adaptation_gains: [0.2, 20.0, 20.0, 0.2, 0.2, 0.2],
+            rho_gain: 2.0,
+            rho_initial: 0.03224,
+        }
+    }
+}
+
+impl MracRd3Config {
+    /// Checks every field; the first violation is returned.
+    pub fn validate(&self) -> Result<(), MracConfigError> {
+        validate_common(
+            "relative_degree_3",
+            self.reference_model_a1,
+            self.reference_model_a0,
+            self.leakage,
+            self.theta_norm_max,
+            &self.theta_initial,
+            self.theta_initial_len,
+            THETA_LEN,
+        )?;
+        check("mrac.rd3.filter_pole", self.filter_pole, self.filter_pole > 0.0, "must be > 0 (Λ stable)")?;
+        check("mrac.rd3.model_pole", self.model_pole, self.model_pole > 0.0, "must be > 0 (Wm stable)")?;
+        for &g in &self.adaptation_gains {
+            check("mrac.rd3.adaptation_gains", g, g >= 0.0, "every gain must be ≥ 0 (0 freezes that component)")?;
+        }
+        check("mrac.rd3.rho_gain", self.rho_gain, self.rho_gain >= 0.0, "must be ≥ 0")?;
+        check("mrac.rd3.rho_initial", self.rho_initial, self.rho_initial.abs() <= self.theta_norm_max, "must be finite, |ρ(0)| ≤ mrac.theta_norm_max")?;
+        Ok(())
+    }
+
+    /// Denominator of Wm = a0·pm / ((s² + a1 s + a0)(s + pm)), ascending, leading 1 implied.
+    fn wm_denominator(&self) -> [f64; 3] {
+        let (a1, a0, pm) = (self.reference_model_a1, self.reference_model_a0, self.model_pole);
+        [a0 * pm, a0 + a1 * pm, a1 + pm]
+    }
+
+    /// High-frequency gain km of Wm (its numerator).
+    fn km(&self) -> f64 {
+        self.reference_model_a0 * self.model_pole
+    }
+}
+
+/// The exact model-matching controller parameters for a plant `kp / (s³ + d2 s² + d1 s + d0)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MatchingParameters {
+    /// θ* = [c0*, θ1*(2), θ3*, θ2*(2)].
+    pub theta: [f64; THETA_LEN],
+    /// ρ* = 1/c0* = kp/km.
+    pub rho: f64,
+}
+
+/// Polynomial product, ascending coefficients, truncated to 6 (degree 5 is enough here).
+fn poly_mul(a: &[f64], b: &[f64]) -> [f64; 6] {
+    let mut out = [0.0; 6];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            if i + j < 6 {
+                out[i + j] += x * y;
+            }
+        }
+    }
+    out
+}
+
+/// Solves the matching equation (Ioannou & Sun, Eq. 6.3.13, with Zp = Zm = 1, Λ0 = Λ):
+///
+/// `θ1ᵀα·Rp + kp·(θ2ᵀα + θ3·Λ) = Λ·Rp − Λ·Rm`, `c0 = km/kp`,
+///
+/// with `α(s) = [pf·s, pf²]`, `Λ = (s + pf)²`, `Rm` the denominator of Wm. `plant_den` is
+/// `[d0, d1, d2]` of `Rp = s³ + d2 s² + d1 s + d0`. Coefficients of s⁰…s⁴ give 5 linear equations.
+pub fn rd3_matching_parameters(
+    plant_gain: f64,
+    plant_den: [f64; 3],
+    cfg: &MracRd3Config,
+) -> Result<MatchingParameters, MracConfigError> {
+    cfg.validate()?;
+    check("plant gain kp", plant_gain, plant_gain != 0.0, "must be finite and non-zero")?;
+    for d in plant_den {
+        check("plant denominator", d, true, "coefficients must be finite")?;
+    }
+    let pf = cfg.filter_pole;
+    let rp = [plant_den[0], plant_den[1], plant_den[2], 1.0];
+    let lambda = [pf * pf, 2.0 * pf, 1.0];
+    let rm = {
+        let d = cfg.wm_denominator();
+        [d[0], d[1], d[2], 1.0]
+    };
+    let lambda_rp = poly_mul(&lambda, &rp);
+    let lambda_rm = poly_mul(&lambda, &rm);
+    let columns = [
+        poly_mul(&[0.0, pf], &rp),                  // θ1(1): pf·s·Rp
+        poly_mul(&[pf * pf], &rp),                  // θ1(2): pf²·Rp
+        poly_mul(&[plant_gain], &lambda),           // θ3: kp·Λ
+        poly_mul(&[0.0, plant_gain * pf], &[1.0]),  // θ2(1): kp·pf·s
+        poly_mul(&[plant_gain * pf * pf], &[1.0]),  // θ2(2): kp·pf²
+    ];
+    let a = Matrix5::from_fn(|row, col| columns[col][row]);
+    let b = Vector5::from_fn(|row, _| lambda_rp[row] - lambda_rm[row]);
+    let x = a.lu().solve(&b).ok_or(MracConfigError::SingularMatching)?;
+    let c0 = cfg.km() / plant_gain;
+    Ok(MatchingParameters { theta: [c0, x[0], x[1], x[2], x[3], x[4]], rho: 1.0 / c0 })
+}
+
+/// The relative-degree-3 MRAC law. Build with [`MracRd3::new`]; then `update`/`applied` per sample.
+#[derive(Clone, Debug)]
+pub struct MracRd3 {
+    dt_s: f64,
+    filter_pole: f64,
+    gains: Vector6<f64>,
+    rho_gain: f64,
+    leakage: f64,
+    theta_norm_max: f64,
+    adaptation_enabled: bool,
+    theta_initial: [f64; THETA_LEN],
+    rho_initial: f64,
+    /// Wm in output-derivative coordinates; used for ym (on r) and the φ/uf bank.
+    wm: Zoh<3>,
+    model_state: Vector3<f64>,
+    wm_bank: SMatrix<f64, 3, WM_BANK>,
+    /// 1/Λ(s) with states [z, ż]; ω = [pf·ż, pf²·z].
+    inv_lambda: Zoh<2>,
+    u_filter: Vector2<f64>,
+    y_filter: Vector2<f64>,
+    theta: Vector6<f64>,
+    rho: f64,
+    derivatives: DerivativeFilter,
+    // What `update` saw, for `applied` to finish the sample.
+    omega: Vector6<f64>,
+    phi: Vector6<f64>,
+    xi: f64,
+    epsilon: f64,
+    e0_mm: f64,
+    y_mm: f64,
+    r_mm: f64,
+    sample_valid: bool,
+    last_applied_v: f64,
+    /// Whether the filter states describe the previous sample (then `update` advances them to
+    /// this one, ramping the sampled signals from their previous values); false at the start and
+    /// right after `align`, whose states already describe the present sample.
+    primed: bool,
+}
+
+impl MracRd3 {
+    /// Builds the law for sample period `dt_s`.
+    ///
+    /// # Panics
+    /// If the configuration or `dt_s` is invalid; use [`MracRd3::try_new`] (or validate first)
+    /// where that can happen.
+    pub fn new(cfg: &MracRd3Config, dt_s: f64) -> MracRd3 {
+        match MracRd3::try_new(cfg, dt_s) {
+            Ok(law) => law,
+            Err(e) => panic!("MracRd3::new: {e}"),
+        }
+    }
+
+    /// Validates `cfg` and `dt_s`, then designs every discrete filter.
+    pub fn try_new(cfg: &MracRd3Config, dt_s: f64) -> Result<MracRd3, MracConfigError> {
+        cfg.validate()?;
+        check_period(dt_s)?;
+        let pf = cfg.filter_pole;
+        let [l0, l1] = poly_from_real_poles([pf, pf]);
+        let inv_lambda = zoh(&Matrix2::new(0.0, 1.0, -l0, -l1), &Vector2::new(0.0, 1.0), dt_s);
+        let theta_initial = initial_theta::<THETA_LEN>(&cfg.theta_initial, cfg.theta_initial_len);
+        Ok(MracRd3 {
+            dt_s,
+            filter_pole: pf,
+            gains: Vector6::from(cfg.adaptation_gains),
+            rho_gain: cfg.rho_gain,
+            leakage: cfg.leakage,
+            theta_norm_max: cfg.theta_norm_max,
+            adaptation_enabled: cfg.adaptation_enabled,
+            theta_initial,
+            rho_initial: cfg.rho_initial,
+            wm: unity_dc_lowpass(cfg.wm_denominator(), dt_s),
+            model_state: Vector3::zeros(),
+            wm_bank: SMatrix::zeros(),
+            inv_lambda,
+            u_filter: Vector2::zeros(),
+            y_filter: Vector2::zeros(),
+            theta: Vector6::from(theta_initial),
+            rho: cfg.rho_initial,
+            derivatives: DerivativeFilter::new(dt_s),
+            omega: Vector6::zeros(),
+            phi: Vector6::zeros(),
+            xi: 0.0,
+            epsilon: 0.0,
+            e0_mm: 0.0,
+            y_mm: 0.0,
+            r_mm: 0.0,
+            sample_valid: false,
+            last_applied_v: 0.0,
+            primed: false,
+        })
+    }
+
+    /// θ = [c0, θ1(2), θ3, θ2(2)].
+    pub fn theta(&self) -> &[f64] {
+        self.theta.as_slice()
+    }
+
+    /// Estimate ρ of the high-frequency-gain ratio kp/km.
+    pub fn rho(&self) -> f64 {
+        self.rho
+    }
+
+    /// `false` freezes θ and ρ where they are; `true` resumes adaptation.
+    pub fn set_adaptation(&mut self, enabled: bool) {
+        self.adaptation_enabled = enabled;
+    }
+
+    /// θ and ρ back to their initial values (filters and reference model untouched).
+    pub fn reset_adaptation(&mut self) {
+        self.theta = Vector6::from(self.theta_initial);
+        self.rho = self.rho_initial;
+    }
+
+    /// Reference-model output ym = Wm·r [mm] at the last `update`.
+    pub fn reference_model_output_mm(&self) -> f64 {
+        self.model_state[0]
+    }
+
+    /// Model error e0 = y − ym [mm] of the last `update`.
+    pub fn model_error_mm(&self) -> f64 {
+        self.e0_mm
+    }
+
+    /// `[pf·ż, pf²·z]` of a 1/Λ filter state: the regressor components α(s)/Λ(s)·x.
+    fn alpha_over_lambda(&self, state: &Vector2<f64>) -> (f64, f64) {
+        (self.filter_pole * state[1], self.filter_pole * self.filter_pole * state[0])
+    }
+
+    /// One Euler step of θ̇ = Γ(ε·φ − σθ), ρ̇ = γ(ε·ξ − σρ) (sgn kp = +1), then the projection.
+    fn adapt(&mut self) {
+        let theta_dot = (self.phi * self.epsilon - self.theta * self.leakage).component_mul(&self.gains);
+        self.theta += theta_dot * self.dt_s;
+        self.rho += self.rho_gain * (self.epsilon * self.xi - self.leakage * self.rho) * self.dt_s;
+        project_onto_ball(self.theta.as_mut_slice(), self.theta_norm_max);
+        self.rho = self.rho.clamp(-self.theta_norm_max, self.theta_norm_max);
+    }
+}
+
+impl ControlLaw for MracRd3 {
+    /// Advances the y-filter, the reference model and the sampled part of the Wm bank to this
+    /// sample (sampled signals ramp from their previous values, see `zoh`), then `u = θᵀω`,
+    /// `ω = [r, ω1, y, ω2]`, and the normalised estimation error ε of this sample. A non-finite
+    /// input skips the sample: the last applied command is returned and nothing adapts or
+    /// integrates.
+    fn update(&mut self, y_mm: f64, r: &ReferenceMm) -> LawOutput {
+        self.sample_valid = y_mm.is_finite() && r.position.is_finite();
+        if !self.sample_valid {
+            return self.output(self.last_applied_v);
+        }
+        if self.primed {
+            self.y_filter = self.inv_lambda.step_ramp(&self.y_filter, self.y_mm, y_mm);
+            self.model_state = self.wm.step_ramp(&self.model_state, self.r_mm, r.position);
+            self.derivatives.step(self.y_mm, y_mm);
+        }
+        let (w1a, w1b) = self.alpha_over_lambda(&self.u_filter);
+        let (w2a, w2b) = self.alpha_over_lambda(&self.y_filter);
+        let omega = Vector6::new(r.position, w1a, w1b, y_mm, w2a, w2b);
+        if self.primed {
+            let then = self.omega.fixed_rows::<WM_BANK_SAMPLED>(1).transpose();
+            let now = omega.fixed_rows::<WM_BANK_SAMPLED>(1).transpose();
+            let mut sampled = self.wm_bank.fixed_columns_mut::<WM_BANK_SAMPLED>(0);
+            let next = self.wm.ad * &sampled + self.wm.bd * then + self.wm.slope * (now - then);
+            sampled.copy_from(&next);
+        }
+        self.omega = omega;
+        self.y_mm = y_mm;
+        self.r_mm = r.position;
+        let ym = self.model_state[0];
+        self.e0_mm = y_mm - ym;
+        // φ = −Wm·ω: its r-component is −ym.
+        let bank = self.wm_bank.row(0);
+        self.phi = -Vector6::new(ym, bank[0], bank[1], bank[2], bank[3], bank[4]);
+        let uf = bank[WM_BANK_SAMPLED];
+        self.xi = self.theta.dot(&self.phi) + uf;
+        let m2 = 1.0 + self.phi.norm_squared() + uf * uf;
+        self.epsilon = (self.e0_mm - self.rho * self.xi) / m2;
+        self.output(self.theta.dot(&omega))
+    }
+
+    /// Adapts (unless frozen or saturated) and advances the u-filter and uf with the applied
+    /// command.
+    fn applied(&mut self, u_applied_v: f64, saturated: bool) {
+        if !self.sample_valid || !u_applied_v.is_finite() {
+            return;
+        }
+        if self.adaptation_enabled && !saturated {
+            self.adapt();
+        }
+        self.u_filter = self.inv_lambda.step_held(&self.u_filter, u_applied_v);
+        let mut uf = self.wm_bank.column_mut(WM_BANK_SAMPLED);
+        let next = self.wm.step_held(&uf.clone_owned(), u_applied_v);
+        uf.copy_from(&next);
+        self.last_applied_v = u_applied_v;
+        self.sample_valid = false;
+        self.primed = true;
+    }
+
+    /// Reference model onto the plant (ym = y, ẏm = v, ÿm = a); the u-filter onto its steady
+    /// state for the present u, the y-filter onto a ramp through (y, v); the Wm bank onto its
+    /// steady state for the resulting regressor, so e0 = 0 and ε ≈ 0 at the switch. Call it
+    /// before `update` of the same sample.
+    fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64) {
+        let pf = self.filter_pole;
+        self.model_state = Vector3::new(y_mm, velocity_mm_s, acceleration_mm_s2);
+        self.u_filter = Vector2::new(u_v / (pf * pf), 0.0);
+        // z = y/Λ for y = y0 + v·t in steady state: z = y/pf² − 2v/pf³, ż = v/pf².
+        self.y_filter = Vector2::new(y_mm / (pf * pf) - 2.0 * velocity_mm_s / pf.powi(3), velocity_mm_s / (pf * pf));
+        let (w1a, w1b) = self.alpha_over_lambda(&self.u_filter);
+        let (w2a, w2b) = self.alpha_over_lambda(&self.y_filter);
+        // The reference is not known here; y stands in for it.
+        self.omega = Vector6::new(y_mm, w1a, w1b, y_mm, w2a, w2b);
+        self.wm_bank = SMatrix::zeros();
+        for i in 0..WM_BANK_SAMPLED {
+            self.wm_bank[(0, i)] = self.omega[i + 1];
+        }
+        self.wm_bank[(0, WM_BANK_SAMPLED)] = u_v;
+        self.derivatives.align(y_mm, velocity_mm_s, acceleration_mm_s2);
+        self.y_mm = y_mm;
+        self.r_mm = y_mm;
+        self.e0_mm = 0.0;
+        self.last_applied_v = u_v;
+        self.primed = false;
+    }
+}
+
+impl MracRd3 {
+    fn output(&self, command_v: f64) -> LawOutput {
+        LawOutput {
+            command_v,
+            velocity_mm_s: self.derivatives.velocity_mm_s(),
+            acceleration_mm_s2: self.derivatives.acceleration_mm_s2(),
+            reference_model_mm: self.model_state[0],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::law::mrac::test_plant::{model_gain_error, run_sine, run_with_disturbance, Friction};
+
+    const KP: f64 = 7_021_589.65;
+    const PLANT_DEN: [f64; 3] = [0.0, 35_284.37, 67.3];
+
+    #[test]
+    fn matching_parameters_from_the_matching_equation() {
+        let m = rd3_matching_parameters(KP, PLANT_DEN, &MracRd3Config::default()).unwrap();
+        let errata = [15.509, -5.109, -16.557, -70.732, 106.624, 55.222];
+        for (got, want) in m.theta.iter().zip(errata) {
+            // the errata prints 3 decimals
+            assert!((got - want).abs() <= 1e-3, "θ* = {:?}", m.theta);
+        }
+        assert!((m.rho - 0.06448).abs() < 5e-6, "ρ* = {}", m.rho);
+        // rho_initial's default is half of ρ*.
+        assert!((MracRd3Config::default().rho_initial - m.rho / 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn matching_parameters_make_the_loop_equal_the_model() {
+        // Independent check of θ*: closed-loop transfer c0·Λ·kp / ((Λ − θ1ᵀα)Rp − kp(θ2ᵀα + θ3Λ))
+        // evaluated at several s equals Wm(s).
+        use nalgebra::Complex;
+        let cfg = MracRd3Config::default();
+        let m = rd3_matching_parameters(KP, PLANT_DEN, &cfg).unwrap();
+        let t = m.theta;
+        let pf = cfg.filter_pole;
+        for w in [0.5, 12.566, 100.0, 1000.0, 5000.0] {
+            let s = Complex::new(0.3, w);
+            let lam = (s + pf) * (s + pf);
+            let rp = s * s * s + s * s * PLANT_DEN[2] + s * PLANT_DEN[1] + PLANT_DEN[0];
+            let a1 = s * (t[1] * pf) + t[2] * pf * pf;
+            let a2 = s * (t[4] * pf) + t[5] * pf * pf;
+            let closed = lam * (t[0] * KP) / ((lam - a1) * rp - (a2 + lam * t[3]) * KP);
+            let d = cfg.wm_denominator();
+            let wm = Complex::new(cfg.km(), 0.0) / (s * s * s + s * s * d[2] + s * d[1] + d[0]);
+            assert!((closed - wm).norm() < 1e-9 * wm.norm().max(1.0), "ω = {w}: {closed} vs {wm}");
+        }
+    }
+
+    #[test]
+    fn defaults_validate_and_bad_values_are_named() {
+        assert!(MracRd3Config::default().validate().is_ok());
+        let bad = MracRd3Config { adaptation_gains: [0.2, -1.0, 20.0, 0.2, 0.2, 0.2], ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("mrac.rd3.adaptation_gains"));
+        let bad = MracRd3Config { theta_initial_len: 4, ..Default::default() };
+        assert!(matches!(bad.validate(), Err(MracConfigError::ThetaInitialLength { expected: 6, .. })));
+        let bad = MracRd3Config { theta_norm_max: 10.0, theta_initial: [100.0; 6], theta_initial_len: 6, ..Default::default() };
+        assert!(matches!(bad.validate(), Err(MracConfigError::ThetaInitialOutsideBound { .. })));
+        assert!(MracRd3::try_new(&Default::default(), f64::NAN).is_err());
+    }
+
+    #[test]
+    fn freeze_and_reset() {
+        let mut law = MracRd3::new(&MracRd3Config::default(), 1e-3);
+        let r = ReferenceMm { position: 5.0, ..Default::default() };
+        law.set_adaptation(false);
+        for _ in 0..200 {
+            let u = law.update(0.0, &r).command_v;
+            law.applied(u, false);
+        }
+        assert_eq!(law.theta(), &[0.0; 6]);
+        assert_eq!(law.rho(), 0.03224);
+        law.set_adaptation(true);
+        for _ in 0..200 {
+            let u = law.update(0.0, &r).command_v;
+            law.applied(u, false);
+        }
+        assert_ne!(law.theta(), &[0.0; 6]);
+        law.reset_adaptation();
+        assert_eq!(law.theta(), &[0.0; 6]);
+        assert_eq!(law.rho(), 0.03224);
+    }
+
+    #[test]
+    fn saturated_samples_do_not_adapt() {
+        let mut law = MracRd3::new(&MracRd3Config::default(), 1e-3);
+        let r = ReferenceMm { position: 50.0, ..Default::default() };
+        for _ in 0..1000 {
+            let u = law.update(0.0, &r).command_v;
+            law.applied(10.0, true);
+            assert!(u.is_finite());
+        }
+        assert_eq!(law.theta(), &[0.0; 6]);
+    }
+
+    #[test]
+    fn align_zeroes_the_model_error() {
+        let mut law = MracRd3::new(&MracRd3Config::default(), 1e-3);
+        law.align(-3.0, 40.0, 200.0, 0.7);
+        let out = law.update(-3.0, &ReferenceMm { position: -3.0, ..Default::default() });
+        assert_eq!(out.reference_model_mm, -3.0);
+        assert_eq!(law.model_error_mm(), 0.0);
+        assert!((out.velocity_mm_s - 40.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn at_theta_star_the_loop_is_the_model_without_adapting() {
+        let m = rd3_matching_parameters(KP, PLANT_DEN, &MracRd3Config::default()).unwrap();
+        let mut cfg = MracRd3Config { adaptation_enabled: false, rho_initial: m.rho, ..Default::default() };
+        cfg.theta_initial = m.theta;
+        cfg.theta_initial_len = 6;
+        let mut law = MracRd3::new(&cfg, 1e-3);
+        let run = run_sine(&mut law, 4.0, Friction::Off, |l| l.theta().to_vec());
+        println!("rd3 at θ*, frozen: {run}");
+        // Exactly matched in continuous time; the sampled loop at 1 kHz stays within 5 µm.
+        assert!(run.model_error_peak_last_2s_mm < 0.005, "{run}");
+    }
+
+    #[test]
+    fn sine_without_friction_follows_the_model() {
+        let mut law = MracRd3::new(&MracRd3Config::default(), 1e-3);
+        let run = run_sine(&mut law, 20.0, Friction::Off, |l| l.theta().to_vec());
+        println!("rd3, no friction: {run}, ρ = {:.5}", law.rho());
+        assert!(run.model_error_peak_last_2s_mm <= 0.01, "{run}");
+        let m = model_gain_error(600.0, 108_900.0, Some(1000.0), 4.0 * std::f64::consts::PI);
+        assert!((run.tracking_error_peak_last_2s_mm - 50.0 * m).abs() < 0.05, "{run}, expected {}", 50.0 * m);
+        assert!((run.tracking_error_peak_last_2s_mm - 4.09).abs() < 0.05, "{run}");
+        assert!(run.theta_norm_max < DEFAULT_THETA_NORM_MAX / 2.0, "projection would bind: {run}");
+        // Errata: |e0| falls below 0.1 mm for good at ≈ 2.7 s.
+        assert!((2.4..3.0).contains(&run.last_model_error_above_s[0]), "{run}");
+    }
+
+    #[test]
+    fn sine_with_friction_stays_bounded() {
+        let mut law = MracRd3::new(&MracRd3Config::default(), 1e-3);
+        let run = run_sine(&mut law, 60.0, Friction::Paper, |l| l.theta().to_vec());
+        println!("rd3, friction: {run}, ρ = {:.5}", law.rho());
+        assert!(run.model_error_peak_last_2s_mm < 5.0, "{run}");
+        assert!(run.theta_norm_max < DEFAULT_THETA_NORM_MAX, "{run}");
+    }
+
+    #[test]
+    fn large_disturbance_keeps_theta_bounded() {
+        // ±8 V square-wave disturbance with friction for 30 s, Γ ten times the default, and a
+        // radius below the ‖θ‖ ≈ 0.83 the law settles on undisturbed, so the projection must act.
+        let radius = 0.5;
+        let gains = MracRd3Config::default().adaptation_gains.map(|g| 10.0 * g);
+        let cfg = MracRd3Config { theta_norm_max: radius, adaptation_gains: gains, ..Default::default() };
+        let mut law = MracRd3::new(&cfg, 1e-3);
+        let worst = run_with_disturbance(&mut law, 30.0, 8.0, |l| l.theta().to_vec());
+        println!("rd3, disturbance: max ‖θ‖ = {worst}, ρ = {}", law.rho());
+        assert!(worst <= radius + 1e-12, "{worst}");
+        assert!(worst > 0.99 * radius, "the projection never acted: {worst}");
+        assert!(law.rho().abs() <= radius);
+    }
+
+    #[test]
+    fn ns_per_update() {
+        let mut law = MracRd3::new(&MracRd3Config::default(), 1e-3);
+        let ns = crate::law::mrac::test_plant::ns_per_step(&mut law);
+        println!("rd3: {ns:.1} ns per update+applied");
+    }
+}

@@ -1,0 +1,215 @@
+//! Test-only closed loop: the identified plant Gv(s)/s (Eq. 4/5) discretised exactly, with ±10 V
+//! saturation, 1 µm position quantisation and optional input-referred friction, and the runners
+//! the MRAC unit tests share. Paper units (mm, V, s).
+
+use std::fmt;
+
+use nalgebra::{Complex, Matrix3, Vector3};
+
+use super::zoh::{zoh, Zoh};
+use crate::law::{ControlLaw, ReferenceMm};
+
+const PLANT_GAIN: f64 = 7_021_589.65;
+const PLANT_A1: f64 = 67.3;
+const PLANT_A0: f64 = 35_284.37;
+const U_MAX_V: f64 = 10.0;
+const QUANTUM_MM: f64 = 1e-3;
+pub(crate) const DT_S: f64 = 1e-3;
+/// Friction is a function of velocity: integrate it in 10 sub-steps per control period.
+const FRICTION_SUBSTEPS: usize = 10;
+const MODEL_ERROR_THRESHOLDS_MM: [f64; 3] = [0.1, 0.01, 2.0 * QUANTUM_MM];
+const SINE_AMPLITUDE_MM: f64 = 50.0;
+const SINE_OMEGA_RAD_S: f64 = 4.0 * std::f64::consts::PI;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Friction {
+    Off,
+    /// 0.2 V Coulomb + 0.1 V Stribeck (v_s = 5 mm/s), input-referred (errata).
+    Paper,
+}
+
+pub(crate) struct TestPlant {
+    step: Zoh<3>,
+    substeps: usize,
+    friction: Friction,
+    /// [position mm, velocity mm/s, acceleration mm/s²]
+    x: Vector3<f64>,
+}
+
+impl TestPlant {
+    pub(crate) fn new(friction: Friction) -> Self {
+        let a = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -PLANT_A0, -PLANT_A1);
+        let b = Vector3::new(0.0, 0.0, PLANT_GAIN);
+        let substeps = if friction == Friction::Off { 1 } else { FRICTION_SUBSTEPS };
+        TestPlant { step: zoh(&a, &b, DT_S / substeps as f64), substeps, friction, x: Vector3::zeros() }
+    }
+
+    fn friction_v(&self) -> f64 {
+        let v = self.x[1];
+        match self.friction {
+            Friction::Off => 0.0,
+            Friction::Paper => v.signum() * (0.2 + 0.1 * (-(v / 5.0).powi(2)).exp()) * (v != 0.0) as u8 as f64,
+        }
+    }
+
+    /// One control period with the (already saturated) command `u_v` plus an input disturbance.
+    pub(crate) fn step(&mut self, u_v: f64, disturbance_v: f64) {
+        for _ in 0..self.substeps {
+            let input = u_v + disturbance_v - self.friction_v();
+            self.x = self.step.ad * self.x + self.step.bd * input;
+        }
+    }
+
+    pub(crate) fn measured_position_mm(&self) -> f64 {
+        (self.x[0] / QUANTUM_MM).round() * QUANTUM_MM
+    }
+}
+
+fn sine_reference(t_s: f64) -> ReferenceMm {
+    let (s, c) = (SINE_OMEGA_RAD_S * t_s).sin_cos();
+    ReferenceMm {
+        position: SINE_AMPLITUDE_MM * s,
+        velocity: SINE_AMPLITUDE_MM * SINE_OMEGA_RAD_S * c,
+        acceleration: -SINE_AMPLITUDE_MM * SINE_OMEGA_RAD_S * SINE_OMEGA_RAD_S * s,
+    }
+}
+
+/// |1 − Wm(jω)| for M(s) = a0/(s² + a1 s + a0), optionally times p/(s + p).
+pub(crate) fn model_gain_error(a1: f64, a0: f64, extra_pole: Option<f64>, w: f64) -> f64 {
+    let s = Complex::new(0.0, w);
+    let mut wm = Complex::new(a0, 0.0) / (s * s + s * a1 + a0);
+    if let Some(p) = extra_pole {
+        wm *= Complex::new(p, 0.0) / (s + p);
+    }
+    (Complex::new(1.0, 0.0) - wm).norm()
+}
+
+/// What a closed-loop sine run measured.
+#[derive(Clone, Debug)]
+pub(crate) struct SineRun {
+    pub model_error_peak_last_2s_mm: f64,
+    pub tracking_error_peak_last_2s_mm: f64,
+    /// Last time |y − ym| exceeded 0.1 mm, 0.01 mm and 0.002 mm (two quanta: quantisation level).
+    pub last_model_error_above_s: [f64; 3],
+    pub theta_norm_max: f64,
+    pub command_peak_v: f64,
+    pub theta_final: Vec<f64>,
+}
+
+impl fmt::Display for SineRun {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "model error peak(last 2 s) {:.4} mm, tracking error peak(last 2 s) {:.4} mm, \
+             |e0| ≤ 0.1 / 0.01 / 0.002 mm after {:.3?} s, max ‖θ‖ {:.3}, peak |u| {:.2} V, θ = {:.4?}",
+            self.model_error_peak_last_2s_mm,
+            self.tracking_error_peak_last_2s_mm,
+            self.last_model_error_above_s,
+            self.theta_norm_max,
+            self.command_peak_v,
+            self.theta_final
+        )
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// r = 50 sin(4πt) mm at 1 kHz for `duration_s`, from rest.
+pub(crate) fn run_sine<L: ControlLaw>(
+    law: &mut L,
+    duration_s: f64,
+    friction: Friction,
+    theta_of: impl Fn(&L) -> Vec<f64>,
+) -> SineRun {
+    let mut plant = TestPlant::new(friction);
+    let steps = (duration_s / DT_S).round() as usize;
+    let last_2s = steps - (2.0 / DT_S) as usize;
+    let mut run = SineRun {
+        model_error_peak_last_2s_mm: 0.0,
+        tracking_error_peak_last_2s_mm: 0.0,
+        last_model_error_above_s: [0.0; 3],
+        theta_norm_max: 0.0,
+        command_peak_v: 0.0,
+        theta_final: Vec::new(),
+    };
+    for k in 0..steps {
+        let t = k as f64 * DT_S;
+        let r = sine_reference(t);
+        let y = plant.measured_position_mm();
+        let out = law.update(y, &r);
+        let u = out.command_v.clamp(-U_MAX_V, U_MAX_V);
+        law.applied(u, out.command_v.abs() > U_MAX_V);
+        plant.step(u, 0.0);
+        let e0 = (y - out.reference_model_mm).abs();
+        for (last, threshold) in run.last_model_error_above_s.iter_mut().zip(MODEL_ERROR_THRESHOLDS_MM) {
+            if e0 > threshold + 1e-9 {
+                *last = t;
+            }
+        }
+        if k >= last_2s {
+            run.model_error_peak_last_2s_mm = run.model_error_peak_last_2s_mm.max(e0);
+            run.tracking_error_peak_last_2s_mm = run.tracking_error_peak_last_2s_mm.max((r.position - y).abs());
+        }
+        run.command_peak_v = run.command_peak_v.max(out.command_v.abs());
+        if k % 10 == 0 {
+            run.theta_norm_max = run.theta_norm_max.max(norm(&theta_of(law)));
+        }
+    }
+    run.theta_final = theta_of(law);
+    run.theta_norm_max = run.theta_norm_max.max(norm(&run.theta_final));
+    run
+}
+
+/// The sine run with a ±`amplitude_v` square-wave input disturbance at 1 Hz; returns max ‖θ‖.
+pub(crate) fn run_with_disturbance<L: ControlLaw>(
+    law: &mut L,
+    duration_s: f64,
+    amplitude_v: f64,
+    theta_of: impl Fn(&L) -> Vec<f64>,
+) -> f64 {
+    let mut plant = TestPlant::new(Friction::Paper);
+    let mut worst: f64 = 0.0;
+    for k in 0..(duration_s / DT_S).round() as usize {
+        let t = k as f64 * DT_S;
+        let y = plant.measured_position_mm();
+        let out = law.update(y, &sine_reference(t));
+        let u = out.command_v.clamp(-U_MAX_V, U_MAX_V);
+        law.applied(u, out.command_v.abs() > U_MAX_V);
+        let d = amplitude_v * (2.0 * std::f64::consts::PI * t).sin().signum();
+        plant.step(u, d);
+        worst = worst.max(norm(&theta_of(law)));
+        assert!(y.is_finite() && out.command_v.is_finite(), "diverged at t = {t}");
+    }
+    worst
+}
+
+/// Mean wall time of one `update` + `applied` pair, replaying a recorded closed-loop run into a
+/// fresh copy of the law (so the plant's cost is not counted).
+pub(crate) fn ns_per_step<L: ControlLaw + Clone>(law: &mut L) -> f64 {
+    let mut fresh = law.clone();
+    let mut plant = TestPlant::new(Friction::Off);
+    let steps = 20_000;
+    let mut record = Vec::with_capacity(steps);
+    for k in 0..steps {
+        let r = sine_reference(k as f64 * DT_S);
+        let y = plant.measured_position_mm();
+        let out = law.update(y, &r);
+        let u = out.command_v.clamp(-U_MAX_V, U_MAX_V);
+        law.applied(u, out.command_v.abs() > U_MAX_V);
+        plant.step(u, 0.0);
+        record.push((y, r));
+    }
+    let start = std::time::Instant::now();
+    let mut sink = 0.0;
+    for (y, r) in &record {
+        let out = fresh.update(*y, r);
+        let u = out.command_v.clamp(-U_MAX_V, U_MAX_V);
+        fresh.applied(u, out.command_v.abs() > U_MAX_V);
+        sink += u;
+    }
+    let ns = start.elapsed().as_nanos() as f64 / steps as f64;
+    assert!(sink.is_finite());
+    ns
+}
