@@ -1,0 +1,54 @@
+//! Design functions in the manner of python-control's `statefbk`: small, pure, checked first.
+//!
+//! Everything here runs at configuration time (it may allocate and take microseconds); the laws
+//! only use the matrices it returns. Sign convention throughout: state feedback `u = N·r − K·x`,
+//! so `A − B·K` has the requested eigenvalues; observer gains `Ḡ` make `Ā11 − Ḡ·Ā21` have the
+//! requested observer eigenvalues.
+//!
+//! - [`plant`]: the paper's plant `G(s) = b0/(s² + a1 s + a0) · 1/s` in state space (Eq. 6).
+//! - [`placement`]: controllability, characteristic polynomials of pole sets, Ackermann's formula,
+//!   the reference gain for zero steady-state error.
+//! - [`observer`]: the reduced-order observer of Section 2.2 (Eq. 9–16).
+//! - [`discrete`]: the matrix exponential and zero-order-hold discretisation.
+
+pub mod discrete;
+pub mod observer;
+pub mod placement;
+pub mod plant;
+
+pub use discrete::{c2d_zoh, expm};
+pub use observer::{observer_gains, ReducedObserver};
+pub use placement::{
+    acker, characteristic_polynomial, controllability_matrix, controllability_rank, reference_gain,
+};
+pub use plant::{PlantModel, StateSpace3};
+
+/// Why a design could not be made. Each names what to change.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    #[error("the system is not controllable: the controllability matrix has rank {rank}, it needs full rank")]
+    NotControllable { rank: usize },
+    #[error("the measured output does not observe the hidden states: observability rank {rank}, it needs full rank")]
+    NotObservable { rank: usize },
+    #[error("{what}: expected {expected} poles, got {got} real parts and {got_imag} imaginary parts")]
+    PoleCount { what: &'static str, expected: usize, got: usize, got_imag: usize },
+    #[error("{what}: the pole {re}{im:+}j has no complex-conjugate partner; complex poles must come in conjugate pairs")]
+    NotConjugate { what: &'static str, re: f64, im: f64 },
+    #[error("{what} must be finite, got {value}")]
+    NonFinite { what: &'static str, value: f64 },
+    #[error("{what} must not be zero")]
+    Zero { what: &'static str },
+    #[error("{what} is singular, the design cannot be completed")]
+    Singular { what: &'static str },
+    #[error("sample period must be finite and > 0 s, got {0} s")]
+    BadPeriod(f64),
+}
+
+/// Checks that `value` is finite, naming it in the error.
+pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, DesignError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(DesignError::NonFinite { what, value })
+    }
+}

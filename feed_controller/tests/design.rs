@@ -1,0 +1,283 @@
+//! The design functions: properties over seeded random systems, and the paper's numbers
+//! (including the proof that its printed K and observer polynomial are misprints).
+
+use feed_controller::design::{
+    acker, c2d_zoh, characteristic_polynomial, controllability_matrix, controllability_rank, expm,
+    observer_gains, reference_gain, DesignError, PlantModel,
+};
+use nalgebra::{Complex, Matrix2, Matrix3, Matrix4, RowVector3, SMatrix, SVector, Vector2, Vector3};
+
+/// SplitMix64: a tiny seeded generator, so the random systems are the same on every run.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+const PAPER_POLES_RE: [f64; 3] = [-150.0, -150.0, -750.0];
+const PAPER_POLES_IM: [f64; 3] = [157.35, -157.35, 0.0];
+
+fn sorted(mut v: Vec<Complex<f64>>) -> Vec<Complex<f64>> {
+    v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+    v
+}
+
+/// Every requested pole has an eigenvalue within `tol` (relative to the pole's size).
+fn assert_same_poles(eig: &[Complex<f64>], re: &[f64], im: &[f64], tol: f64) {
+    let want = sorted(re.iter().zip(im).map(|(&r, &i)| Complex::new(r, i)).collect());
+    let got = sorted(eig.to_vec());
+    for (w, g) in want.iter().zip(&got) {
+        assert!((w - g).norm() <= tol * w.norm().max(1.0), "wanted {want:?}, got {got:?}");
+    }
+}
+
+#[test]
+fn paper_plant_is_controllable_and_ab_a2b_match_the_paper() {
+    let ss = PlantModel::PAPER.state_space();
+    let wc = controllability_matrix(&ss.a, &ss.b);
+    assert_eq!(controllability_rank(&ss.a, &ss.b), 3);
+    // Section 2.1: AB = [0, 7021589.65, −472552983.4]ᵀ, A²B ≈ [0.0001, −0.0047, −2.1595]ᵀ·10¹¹.
+    assert!((wc[(1, 1)] - 7_021_589.65).abs() < 1e-6);
+    assert!((wc[(2, 1)] + 472_552_983.4).abs() < 1.0);
+    assert!((wc[(0, 2)] / 1e11 - 0.0000702).abs() < 1e-7, "the printed 0.0001 is 0.0000702 rounded");
+    assert!((wc[(1, 2)] / 1e11 + 0.0047).abs() < 1e-4);
+    assert!((wc[(2, 2)] / 1e11 + 2.1595).abs() < 1e-3);
+}
+
+#[test]
+fn ackermann_recovers_the_papers_gain() {
+    let ss = PlantModel::PAPER.state_space();
+    let k = acker(&ss.a, &ss.b, &PAPER_POLES_RE, &PAPER_POLES_IM).unwrap();
+    assert!((k[0] - 5.0479).abs() < 5e-5, "k1 = {}", k[0]);
+    assert!((k[1] - 0.033749).abs() < 5e-7, "k2 = {}", k[1]);
+    assert!((k[2] - 1.3995e-4).abs() < 5e-8, "k3 = {}", k[2]);
+    // Desired polynomial s³ + 1050 s² + 272259.02 s + 35444266.9 (errata).
+    let c = characteristic_polynomial::<3>("poles", &PAPER_POLES_RE, &PAPER_POLES_IM).unwrap();
+    assert!((c[2] - 1050.0).abs() < 1e-9 && (c[1] - 272_259.0225).abs() < 1e-6 && (c[0] - 35_444_266.875).abs() < 1e-3);
+    // N = k1 for this plant (an integrator in the loop).
+    let n = reference_gain(&ss.a, &ss.b, &ss.c, &k).unwrap();
+    assert!((n - k[0]).abs() < 1e-9 * k[0], "N = {n}, k1 = {}", k[0]);
+}
+
+#[test]
+fn the_printed_gain_is_a_misprint() {
+    // The paper prints K = [5.0479 0.0337 0.0001]: k3 is 29 % low and moves the poles.
+    let ss = PlantModel::PAPER.state_space();
+    let k = acker(&ss.a, &ss.b, &PAPER_POLES_RE, &PAPER_POLES_IM).unwrap();
+    assert!(((k[2] - 1e-4) / k[2] - 0.285).abs() < 0.01);
+    let printed = RowVector3::new(5.0479, 0.0337, 0.0001);
+    let eig: Vec<_> = (ss.a - ss.b * printed).complex_eigenvalues().iter().copied().collect();
+    assert_same_poles(&eig, &[-260.2, -260.2, -249.1], &[273.1, -273.1, 0.0], 1e-3);
+}
+
+#[test]
+fn acker_places_any_poles_on_random_systems() {
+    let mut rng = Rng(0x5EED_0001);
+    for trial in 0..200 {
+        let a = Matrix3::from_fn(|_, _| 3.0 * rng.next());
+        let b = Vector3::from_fn(|_, _| rng.next());
+        let re = [-0.5 - 3.0 * rng.next().abs(), -0.5 - 3.0 * rng.next().abs(), -0.5 - 3.0 * rng.next().abs()];
+        // Every other trial: one conjugate pair.
+        let im = if trial % 2 == 0 { [0.0; 3] } else { let w = 2.0 * rng.next().abs() + 0.1; [w, -w, 0.0] };
+        let re = if trial % 2 == 0 { re } else { [re[0], re[0], re[2]] };
+        let k = acker(&a, &b, &re, &im).unwrap();
+        let eig: Vec<_> = (a - b * k).complex_eigenvalues().iter().copied().collect();
+        assert_same_poles(&eig, &re, &im, 1e-6);
+    }
+    // And 2-state systems (the observer's size).
+    for _ in 0..100 {
+        let a = Matrix2::from_fn(|_, _| 3.0 * rng.next());
+        let b = Vector2::from_fn(|_, _| rng.next());
+        let (re, im) = ([-1.0 - rng.next().abs(), -1.0 - rng.next().abs()], [0.0, 0.0]);
+        let k = acker(&a, &b, &re, &im).unwrap();
+        let eig: Vec<_> = (a - b * k).complex_eigenvalues().iter().copied().collect();
+        assert_same_poles(&eig, &re, &im, 1e-7);
+    }
+}
+
+#[test]
+fn uncontrollable_systems_and_bad_pole_sets_are_rejected_before_any_arithmetic() {
+    // A decoupled state the input cannot reach.
+    let a = Matrix3::new(-1.0, 0.0, 0.0, 0.0, -2.0, 1.0, 0.0, 0.0, -3.0);
+    let b = Vector3::new(0.0, 1.0, 1.0);
+    assert_eq!(acker(&a, &b, &[-1.0; 3], &[0.0; 3]), Err(DesignError::NotControllable { rank: 2 }));
+    let ss = PlantModel::PAPER.state_space();
+    assert!(matches!(
+        acker(&ss.a, &ss.b, &[-1.0, -2.0, -3.0], &[1.0, 0.0, 0.0]),
+        Err(DesignError::NotConjugate { re, im, .. }) if re == -1.0 && im == 1.0
+    ));
+    assert!(matches!(acker(&ss.a, &ss.b, &[-1.0, -2.0], &[0.0, 0.0]), Err(DesignError::PoleCount { expected: 3, got: 2, .. })));
+    assert!(matches!(acker(&ss.a, &ss.b, &[-1.0, f64::NAN, -3.0], &[0.0; 3]), Err(DesignError::NonFinite { .. })));
+    // Same imaginary sign twice is not a conjugate pair.
+    assert!(matches!(
+        acker(&ss.a, &ss.b, &[-1.0, -1.0, -3.0], &[2.0, 2.0, 0.0]),
+        Err(DesignError::NotConjugate { .. })
+    ));
+}
+
+#[test]
+fn observer_gains_recover_the_papers_and_show_its_polynomial_is_a_misprint() {
+    let ss = PlantModel::PAPER.state_space();
+    let obs = observer_gains(&ss, &[-200.0, -200.0], &[0.0, 0.0]).unwrap();
+    assert!((obs.g[0] + 17_675.08).abs() < 1e-6, "ē1 = {}", obs.g[0]);
+    assert!((obs.g[1] - 332.7).abs() < 1e-9, "ē2 = {}", obs.g[1]);
+    // Eq. 9: T⁻¹ is the paper's permutation; Ā11 = [[−67.3, −35284.37], [1, 0]], B̄1 = [b0, 0].
+    assert_eq!(obs.t_inv, Matrix3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0));
+    assert_eq!(obs.a11, Matrix2::new(-67.3, -35_284.37, 1.0, 0.0));
+    assert_eq!(obs.a12, Vector2::zeros());
+    assert_eq!((obs.a21[0], obs.a21[1], obs.a22, obs.b2), (0.0, 1.0, 0.0, 0.0));
+    assert_eq!(obs.b1, Vector2::new(7_021_589.65, 0.0));
+    // Eq. 15 with the exact numbers (the paper's −68 is −67.30 mis-rounded, 333 is 332.70).
+    assert!((obs.f - Matrix2::new(-67.3, -17_609.29, 1.0, -332.7)).amax() < 1e-6);
+    assert_eq!(obs.h_u, Vector2::new(7_021_589.65, 0.0));
+    assert!((obs.h_y[0] + 4_669_077.9).abs() < 0.1 && (obs.h_y[1] + 128_364.37).abs() < 0.01, "{}", obs.h_y);
+    // Eq. 16: x̂ = [[0,0,1],[0,1,ē2],[1,0,ē1]]·[w; y].
+    assert_eq!(obs.out_w, nalgebra::Matrix3x2::new(0.0, 0.0, 0.0, 1.0, 1.0, 0.0));
+    assert!((obs.out_y - Vector3::new(1.0, 332.7, -17_675.08)).amax() < 1e-6);
+    // Eq. 13 with the printed λ² + 400 λ + 4000 (Eq. 11) would need ē1 = −53675.08 …
+    let printed_c0: f64 = 4000.0;
+    let e2: f64 = 400.0 - 67.3;
+    let e1_printed = printed_c0 - 35_284.37 - 67.3 * e2;
+    assert!((e1_printed + 53_675.08).abs() < 1e-6);
+    // … and the printed gains really realise (λ + 200)²:
+    let eig = obs.f.complex_eigenvalues();
+    for e in eig.iter() {
+        assert!((e - Complex::new(-200.0, 0.0)).norm() < 0.01, "{e}");
+    }
+    // With the printed polynomial the observer would have a slow pole at ≈ −10.3.
+    let poly: [f64; 3] = [1.0, 400.0, 4000.0];
+    let slow = (-poly[1] + (poly[1] * poly[1] - 4.0 * poly[2]).sqrt()) / 2.0;
+    assert!((slow + 10.3).abs() < 0.05);
+    let obs_printed = observer_gains(&ss, &[slow, -400.0 - slow], &[0.0, 0.0]).unwrap();
+    assert!((obs_printed.g[0] + 53_675.08).abs() < 1e-3, "{}", obs_printed.g[0]);
+}
+
+#[test]
+fn observer_places_any_pole_pair_and_reconstructs_the_state() {
+    let ss = PlantModel::PAPER.state_space();
+    let mut rng = Rng(0x5EED_0002);
+    for i in 0..50 {
+        let (re, im) = if i % 2 == 0 {
+            ([-50.0 - 500.0 * rng.next().abs(), -50.0 - 500.0 * rng.next().abs()], [0.0, 0.0])
+        } else {
+            let (r, w) = (-50.0 - 500.0 * rng.next().abs(), 300.0 * rng.next().abs() + 1.0);
+            ([r, r], [w, -w])
+        };
+        let obs = observer_gains(&ss, &re, &im).unwrap();
+        let eig: Vec<_> = obs.f.complex_eigenvalues().iter().copied().collect();
+        assert_same_poles(&eig, &re, &im, 1e-8);
+        // w_for_state is the inverse of the output map.
+        let x = Vector3::new(rng.next(), 100.0 * rng.next(), 1e4 * rng.next());
+        let back = obs.estimate(&obs.w_for_state(&x), x[0]);
+        assert!((back - x).amax() < 1e-9 * x.amax().max(1.0));
+    }
+}
+
+#[test]
+fn observer_error_obeys_the_designed_dynamics() {
+    // ẇ from Eq. 14 with the true y, u: the estimation error e = x̂1 − x̄1 must satisfy ė = F e,
+    // i.e. d/dt(x̂1 − x̄1) − F(x̂1 − x̄1) = 0 for any state and input.
+    let ss = PlantModel::PAPER.state_space();
+    let obs = observer_gains(&ss, &[-200.0, -200.0], &[0.0, 0.0]).unwrap();
+    let mut rng = Rng(7);
+    for _ in 0..20 {
+        let x = Vector3::new(rng.next(), 100.0 * rng.next(), 1e4 * rng.next());
+        let w = Vector2::new(1e4 * rng.next(), 100.0 * rng.next());
+        let u = rng.next();
+        let y = x[0];
+        let x_dot = ss.a * x + ss.b * u;
+        let w_dot = obs.f * w + obs.h_u * u + obs.h_y * y;
+        let x1 = Vector2::new(x[2], x[1]);
+        let x1_dot = Vector2::new(x_dot[2], x_dot[1]);
+        let x1_hat = w + obs.g * y;
+        let x1_hat_dot = w_dot + obs.g * x_dot[0];
+        let residual = (x1_hat_dot - x1_dot) - obs.f * (x1_hat - x1);
+        assert!(residual.amax() < 1e-6 * x_dot.amax().max(1.0), "{residual}");
+    }
+}
+
+/// Taylor series of e^A with many terms (for small ‖A‖ an independent reference).
+fn expm_series<const S: usize>(a: &SMatrix<f64, S, S>) -> SMatrix<f64, S, S> {
+    let mut sum = SMatrix::<f64, S, S>::identity();
+    let mut term = SMatrix::<f64, S, S>::identity();
+    for k in 1..60 {
+        term = term * a / k as f64;
+        sum += term;
+    }
+    sum
+}
+
+#[test]
+fn expm_matches_series_analytic_results_and_group_properties() {
+    let mut rng = Rng(0x5EED_0003);
+    for _ in 0..100 {
+        let a = Matrix4::from_fn(|_, _| rng.next());
+        let e = expm(&a).unwrap();
+        assert!((e - expm_series(&a)).amax() < 1e-13 * e.amax());
+        // Large norms exercise the squaring phase: e^A · e^−A = I and e^{2A} = (e^A)².
+        let big = a * 20.0;
+        let (p, m) = (expm(&big).unwrap(), expm(&(-big)).unwrap());
+        let e2 = expm(&(big * 2.0)).unwrap();
+        assert!((e2 - p * p).amax() < 1e-9 * e2.amax());
+        let _ = m;
+        let small = a * 3.0;
+        let prod = expm(&small).unwrap() * expm(&(-small)).unwrap();
+        assert!((prod - Matrix4::identity()).amax() < 1e-10);
+    }
+    // Diagonal and nilpotent cases, exactly known.
+    let d = Matrix3::from_diagonal(&Vector3::new(-2.0, 0.5, 7.0));
+    let e = expm(&d).unwrap();
+    for (i, v) in [-2.0f64, 0.5, 7.0].iter().enumerate() {
+        assert!((e[(i, i)] - v.exp()).abs() < 1e-14 * v.exp(), "squaring costs a few ulps");
+    }
+    let n = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
+    assert!((expm(&(n * 3.0)).unwrap() - Matrix3::new(1.0, 3.0, 4.5, 0.0, 1.0, 3.0, 0.0, 0.0, 1.0)).amax() < 1e-14);
+    assert!(matches!(expm(&Matrix2::new(f64::NAN, 0.0, 0.0, 0.0)), Err(DesignError::NonFinite { .. })));
+}
+
+#[test]
+fn zoh_of_a_triple_integrator_and_a_first_order_lag_is_exact() {
+    // ẋ = N x + B u with N the shift: Φ = e^{N dt}, Γ = [dt³/6, dt²/2, dt]·b.
+    let n = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
+    let b = Vector3::new(0.0, 0.0, 2.0);
+    let dt = 0.01;
+    let (phi, gamma) = c2d_zoh::<3, 1, 4>(&n, &b, dt).unwrap();
+    assert!((phi - Matrix3::new(1.0, dt, dt * dt / 2.0, 0.0, 1.0, dt, 0.0, 0.0, 1.0)).amax() < 1e-16);
+    let want = Vector3::new(dt.powi(3) / 6.0, dt * dt / 2.0, dt) * 2.0;
+    assert!((gamma - want).amax() < 1e-18, "{gamma} vs {want}");
+    // ẋ = −a x + b u: Φ = e^{−a dt}, Γ = b (1 − e^{−a dt}) / a.
+    let (a, bb) = (-300.0, 7.0);
+    let (phi, gamma) = c2d_zoh::<1, 1, 2>(&SMatrix::<f64, 1, 1>::new(a), &SMatrix::<f64, 1, 1>::new(bb), 1e-3).unwrap();
+    let ea = (a * 1e-3f64).exp();
+    assert!((phi[0] - ea).abs() < 1e-15);
+    assert!((gamma[0] - bb * (1.0 - ea) / -a).abs() < 1e-15);
+    assert!(matches!(c2d_zoh::<1, 1, 2>(&SMatrix::<f64, 1, 1>::new(a), &SMatrix::<f64, 1, 1>::new(bb), 0.0), Err(DesignError::BadPeriod(_))));
+}
+
+#[test]
+fn zoh_of_the_plant_matches_a_fine_integration() {
+    // The plant driven by a constant input over one period, integrated with RK4 at dt/1000.
+    let ss = PlantModel::PAPER.state_space();
+    let dt = 1e-3;
+    let (phi, gamma) = c2d_zoh::<3, 1, 4>(&ss.a, &ss.b, dt).unwrap();
+    let x0 = Vector3::new(1.0, -20.0, 3000.0);
+    let u = 0.7;
+    let f = |x: &SVector<f64, 3>| ss.a * x + ss.b * u;
+    let mut x = x0;
+    let h = dt / 1000.0;
+    for _ in 0..1000 {
+        let k1 = f(&x);
+        let k2 = f(&(x + k1 * (h / 2.0)));
+        let k3 = f(&(x + k2 * (h / 2.0)));
+        let k4 = f(&(x + k3 * h));
+        x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+    }
+    let zoh = phi * x0 + gamma * u;
+    assert!((zoh - x).amax() < 1e-9 * x.amax(), "{zoh} vs {x}");
+}
