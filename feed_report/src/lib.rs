@@ -14,6 +14,8 @@
 //! assert!((metrics.tracking_error_m.peak_last_2s - 0.01 * (-1.0f64).exp()).abs() < 1e-12);
 //! ```
 
+#[cfg(feature = "bag")]
+pub mod bag;
 pub mod error;
 pub mod metrics;
 pub mod plot;
