@@ -1,0 +1,157 @@
+"""The feed_ros node shell against a real rclpy peer (Kilted, Fast DDS).
+
+The `shell_demo` example (feed_ros/examples/shell_demo.rs) runs as a separate process; rclpy's
+AsyncParameterClient lists, gets, sets (valid and invalid) and describes its parameters, a
+/parameter_events subscriber sees the accepted change, and std_msgs/Float64 flows both ways with
+rclpy's default QoS (reliable, keep last 10, volatile): rclpy publishes feed/in, the node answers
+gain * data on feed/out.
+
+The binary comes from FEED_SHELL_DEMO, else FEED_BIN_DIR/examples/shell_demo, else it is built
+with cargo. Domain 47 is this file's own.
+"""
+import json
+import os
+import pathlib
+import subprocess
+import time
+
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rcl_interfaces.msg import ParameterEvent, ParameterType
+from std_msgs.msg import Float64
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+DOMAIN = 47
+TIMEOUT = 20.0
+
+
+def demo_binary():
+    path = os.environ.get("FEED_SHELL_DEMO")
+    if not path and os.environ.get("FEED_BIN_DIR"):
+        candidate = pathlib.Path(os.environ["FEED_BIN_DIR"]) / "examples" / "shell_demo"
+        path = str(candidate) if candidate.exists() else None
+    if path:
+        assert os.access(path, os.X_OK), f"{path} is not executable"
+        return path
+    out = subprocess.run(
+        ["cargo", "build", "-q", "-p", "feed_ros", "--example", "shell_demo", "--message-format=json"],
+        cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True).stdout
+    for line in out.splitlines():
+        m = json.loads(line)
+        if m.get("reason") == "compiler-artifact" and m.get("target", {}).get("name") == "shell_demo":
+            return m["executable"]
+    raise RuntimeError("cargo did not report the shell_demo executable")
+
+
+@pytest.fixture(scope="module")
+def demo():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    proc = subprocess.Popen(
+        [demo_binary(), "--ros-args", "-r", "__node:=py_demo", "-p", "gain:=2.0"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    assert line.startswith("ready /py_demo"), (line, proc.stderr.read() if proc.poll() is not None else "")
+    yield proc
+    proc.terminate()
+    assert proc.wait(timeout=10) == 0
+
+
+@pytest.fixture(scope="module")
+def node(demo):
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    n = rclpy.create_node("shell_test_client", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(n)
+    n.test_executor = executor
+    yield n
+    n.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def wait(node, future, what):
+    node.test_executor.spin_until_future_complete(future, timeout_sec=TIMEOUT)
+    assert future.done(), f"{what}: no answer within {TIMEOUT} s"
+    return future.result()
+
+
+def spin_until(node, condition, what):
+    deadline = time.monotonic() + TIMEOUT
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        node.test_executor.spin_once(timeout_sec=0.05)
+
+
+@pytest.fixture(scope="module")
+def client(node):
+    c = AsyncParameterClient(node, "py_demo")
+    assert c.wait_for_services(timeout_sec=TIMEOUT), "parameter services of /py_demo not found"
+    return c
+
+
+def test_list_and_get(node, client):
+    names = wait(node, client.list_parameters(), "list").result.names
+    for n in ["gain", "limit", "rate_hz", "mode", "filter.taps", "use_sim_time"]:
+        assert n in names
+    values = wait(node, client.get_parameters(["gain", "mode", "filter.taps"]), "get").values
+    assert values[0].type == ParameterType.PARAMETER_DOUBLE and values[0].double_value == 2.0
+    assert values[1].string_value == "echo"
+    assert values[2].integer_value == 3
+
+
+def test_describe_shows_descriptions_and_ranges(node, client):
+    d = wait(node, client.describe_parameters(["gain", "rate_hz", "filter.taps", "mode"]), "describe").descriptors
+    gain, rate, taps, mode = d
+    assert gain.description == "output = gain * input"
+    assert gain.type == ParameterType.PARAMETER_DOUBLE and not gain.read_only
+    assert (gain.floating_point_range[0].from_value, gain.floating_point_range[0].to_value) == (0.0, 10.0)
+    assert rate.read_only and rate.description == "loop rate [Hz]"
+    assert rate.floating_point_range[0].to_value == 10000.0
+    assert (taps.integer_range[0].from_value, taps.integer_range[0].to_value) == (1, 64)
+    assert mode.additional_constraints == "one of echo, hold"
+
+
+def test_set_valid_and_invalid(node, client):
+    events = []
+    node.create_subscription(ParameterEvent, "/parameter_events", events.append, 10)
+    spin_until(node, lambda: node.count_publishers("/parameter_events") > 0, "/parameter_events publishers")
+
+    ok = wait(node, client.set_parameters([Parameter("gain", value=3.0)]), "set").results[0]
+    assert ok.successful, ok.reason
+    assert wait(node, client.get_parameters(["gain"]), "get").values[0].double_value == 3.0
+
+    for param, needle in [
+        (Parameter("gain", value="fast"), "wrong type for gain: expected double"),
+        (Parameter("gain", value=11.0), "out of range"),
+        (Parameter("gain", value=6.0), "gain (6) must not exceed limit (5)"),
+        (Parameter("rate_hz", value=50.0), "cannot be changed while the node runs"),
+        (Parameter("mode", value="loud"), "one of echo, hold"),
+    ]:
+        r = wait(node, client.set_parameters([param]), "set").results[0]
+        assert not r.successful and needle in r.reason, (param.name, r.reason)
+    values = wait(node, client.get_parameters(["gain", "rate_hz"]), "get").values
+    assert (values[0].double_value, values[1].double_value) == (3.0, 100.0)
+
+    def saw_gain_change():
+        return any(e.node == "/py_demo" and any(p.name == "gain" and p.value.double_value == 3.0
+                                                for p in e.changed_parameters) for e in events)
+    spin_until(node, saw_gain_change, "a /parameter_events message with gain = 3.0")
+
+
+def test_float64_both_ways_with_default_qos(node, client):
+    # gain is 3.0 after test_set_valid_and_invalid; set it here too so the test stands alone
+    assert wait(node, client.set_parameters([Parameter("gain", value=3.0)]), "set").results[0].successful
+    received = []
+    pub = node.create_publisher(Float64, "feed/in", 10)
+    node.create_subscription(Float64, "feed/out", lambda m: received.append(m.data), 10)
+    spin_until(node, lambda: pub.get_subscription_count() > 0 and node.count_publishers("/feed/out") > 0,
+               "the node's feed/in subscription and feed/out publisher")
+    deadline = time.monotonic() + TIMEOUT
+    while not received:
+        # the node's reader may match rclpy's writer a little after rclpy sees the match
+        assert time.monotonic() < deadline, "no answer on feed/out"
+        pub.publish(Float64(data=1.5))
+        node.test_executor.spin_once(timeout_sec=0.1)
+    assert received[0] == 4.5
