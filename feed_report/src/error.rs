@@ -23,6 +23,9 @@ pub enum ReportError {
     /// A convergence threshold must be positive and finite.
     #[error("converge threshold = {value} m is invalid: it must be finite and > 0")]
     InvalidThreshold { value: f64 },
+    /// The convergence hold time must be finite and non-negative.
+    #[error("converge_hold_s = {value} s is invalid: it must be finite and >= 0")]
+    InvalidHold { value: f64 },
     /// A latency value is NaN, infinite or negative.
     #[error("latency_s = {value} s is invalid: it must be finite and >= 0")]
     InvalidLatency { value: f64 },

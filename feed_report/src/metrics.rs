@@ -28,13 +28,17 @@ pub struct MetricsOptions {
     pub tracking_converge_threshold_m: f64,
     /// |model error| below this counts as converged [m].
     pub model_converge_threshold_m: f64,
+    /// An error counts as converged only if it then stays below its threshold for at least this
+    /// long before the end of the run [s] (so a zero crossing at the end is no convergence).
+    pub converge_hold_s: f64,
 }
 
 impl MetricsOptions {
-    /// The given window with both convergence thresholds at 0.1 mm.
+    /// The given window with both convergence thresholds at 0.1 mm, held for one window.
     pub fn with_window(window_s: f64) -> MetricsOptions {
         MetricsOptions {
             window_s,
+            converge_hold_s: window_s,
             tracking_converge_threshold_m: MODEL_ERROR_LEVEL_M,
             model_converge_threshold_m: MODEL_ERROR_LEVEL_M,
         }
@@ -48,6 +52,9 @@ impl MetricsOptions {
             if !(value.is_finite() && value > 0.0) {
                 return Err(ReportError::InvalidThreshold { value });
             }
+        }
+        if !(self.converge_hold_s.is_finite() && self.converge_hold_s >= 0.0) {
+            return Err(ReportError::InvalidHold { value: self.converge_hold_s });
         }
         Ok(())
     }
@@ -67,7 +74,7 @@ pub struct TrackingErrorMetrics {
     pub peak_last_2s: f64,
     pub rms_last_2s: f64,
     /// First time after which |r − y| stays below the threshold to the end; None if it does not
-    /// stay below for at least the whole final window (a zero crossing at the end is no convergence).
+    /// then stay below for at least `MetricsOptions::converge_hold_s` (default: one window).
     pub converged_s: Option<f64>,
     /// The threshold `converged_s` used [m].
     pub converge_threshold_m: f64,
@@ -82,7 +89,7 @@ pub struct ModelErrorMetrics {
     #[serde(rename = "last_above_1e-4_s")]
     pub last_above_1e_4_s: f64,
     /// First time after which |y − ym| stays below the threshold to the end; None if it does not
-    /// stay below for at least the whole final window.
+    /// then stay below for at least `MetricsOptions::converge_hold_s` (default: one window).
     pub converged_s: Option<f64>,
     /// The threshold `converged_s` used [m].
     pub converge_threshold_m: f64,
@@ -158,7 +165,7 @@ impl Metrics {
             peak_last_2s: tracking_window.peak,
             rms_last_2s: tracking_window.rms,
             converged_s: converged_time_s(time_s, tracking, options.tracking_converge_threshold_m)
-                .filter(|&t| t <= time_s[window_start]),
+                .filter(|&t| t <= end_s - options.converge_hold_s),
             converge_threshold_m: options.tracking_converge_threshold_m,
         };
         let model_error_m = series.has_model_error().then(|| {
@@ -169,7 +176,7 @@ impl Metrics {
                 last_above_1e_4_s: last_time_at_or_above_s(time_s, model, MODEL_ERROR_LEVEL_M)
                     .unwrap_or(0.0),
                 converged_s: converged_time_s(time_s, model, options.model_converge_threshold_m)
-                    .filter(|&t| t <= time_s[window_start]),
+                    .filter(|&t| t <= end_s - options.converge_hold_s),
                 converge_threshold_m: options.model_converge_threshold_m,
             }
         });
@@ -304,9 +311,9 @@ impl std::fmt::Display for Metrics {
     /// A human table in mm (errors), V and ms.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mm = |m: f64| m * 1e3;
-        let opt_s = |t: Option<f64>| t.map_or("never".to_owned(), |t| format!("{t:.3} s"));
+        let opt_s = |t: Option<f64>| t.map_or("not settled".to_owned(), |t| format!("{t:.3} s"));
         writeln!(f, "samples {}  end {:.3} s  window [{:.3}, {:.3}] s", self.samples, self.end_s, self.window_start_s, self.end_s)?;
-        writeln!(f, "{:<28} {:>12} {:>12} {:>16}", "", "peak", "rms", "converged")?;
+        writeln!(f, "{:<28} {:>12} {:>12} {:>16}", "", "peak", "rms", "settled from")?;
         let t = &self.tracking_error_m;
         writeln!(f, "{:<28} {:>9.4} mm {:>9.4} mm {:>16}", "tracking error r-y (window)", mm(t.peak_last_2s), mm(t.rms_last_2s), opt_s(t.converged_s))?;
         match &self.model_error_m {

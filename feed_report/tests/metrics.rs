@@ -165,3 +165,18 @@ fn identical_columns_give_bit_identical_metrics_and_json() {
     assert_eq!(ma.tracking_error_m.rms_last_2s.to_bits(), mb.tracking_error_m.rms_last_2s.to_bits());
     assert_eq!(serde_json::to_string(&ma).unwrap(), serde_json::to_string(&mb).unwrap());
 }
+
+#[test]
+fn convergence_needs_the_hold_time_before_the_end() {
+    // e0 falls below 0.1 mm at 1.15 s; the run ends at 3 s, so 1.85 s of hold remain.
+    let series = sine_series(3.0, 0.001, Some(1e-3), 0.5);
+    let with_hold = |hold_s: f64| {
+        let options = MetricsOptions { converge_hold_s: hold_s, ..MetricsOptions::with_window(2.0) };
+        Metrics::compute_with(&series, &options).unwrap().model_error_m.unwrap().converged_s
+    };
+    assert!(with_hold(1.8).is_some_and(|t| (t - 1.152).abs() < 1e-9), "{:?}", with_hold(1.8));
+    assert_eq!(with_hold(1.9), None);
+    assert_eq!(with_hold(2.0), Metrics::compute(&series, 2.0).unwrap().model_error_m.unwrap().converged_s);
+    let bad = MetricsOptions { converge_hold_s: -1.0, ..MetricsOptions::with_window(2.0) };
+    assert!(matches!(Metrics::compute_with(&series, &bad), Err(ReportError::InvalidHold { .. })));
+}
