@@ -89,11 +89,18 @@ impl BagMetadata {
             let _ = writeln!(y, "        name: {}", scalar(&t.name));
             let _ = writeln!(y, "        type: {}", scalar(&t.type_name));
             let _ = writeln!(y, "        serialization_format: {}", scalar(&t.serialization_format));
-            // Always quoted: it is a YAML document inside a string.
-            let _ = writeln!(y, "        offered_qos_profiles: {}", {
-                let s = scalar(&t.offered_qos_profiles);
-                if s.starts_with('"') { s } else { format!("\"{s}\"") }
-            });
+            // Version 9 stores the list itself (rosbag2's yaml.hpp encodes a node for
+            // version >= 9 and only older versions a string); the MCAP channel metadata keeps
+            // the string form.
+            let q = t.offered_qos_profiles.trim();
+            if q.is_empty() || q == "[]" {
+                let _ = writeln!(y, "        offered_qos_profiles: []");
+            } else {
+                let _ = writeln!(y, "        offered_qos_profiles:");
+                for line in q.lines() {
+                    let _ = writeln!(y, "          {line}");
+                }
+            }
             let _ = writeln!(y, "        type_description_hash: {}", scalar(&t.type_description_hash));
             let _ = writeln!(y, "      message_count: {}", t.message_count);
         }
@@ -127,20 +134,25 @@ impl BagMetadata {
         let topics = b
             .topics_with_message_count
             .into_iter()
-            .map(|t| TopicMetadata {
+            .map(|t| Ok(TopicMetadata {
                 name: t.topic_metadata.name,
                 type_name: t.topic_metadata.type_name,
                 serialization_format: t.topic_metadata.serialization_format,
                 offered_qos_profiles: match t.topic_metadata.offered_qos_profiles {
                     None | Some(serde_yaml::Value::Null) => String::new(),
+                    // Version <= 8: a string holding the YAML list.
                     Some(serde_yaml::Value::String(s)) => s,
-                    // Some writers store the list itself rather than a string; keep its text.
-                    Some(v) => serde_yaml::to_string(&v).unwrap_or_default().trim_end().to_string(),
+                    // Version 9: the list itself. Keep it in the same canonical string form
+                    // as the channel metadata, so both compare equal.
+                    Some(v) => match crate::qos::qos_profiles_from_value(&v) {
+                        Ok(p) => crate::qos_profiles_to_yaml(&p),
+                        Err(e) => return Err(bad(format!("offered_qos_profiles: {e}"))),
+                    },
                 },
                 type_description_hash: t.topic_metadata.type_description_hash.unwrap_or_default(),
                 message_count: t.message_count,
-            })
-            .collect();
+            }))
+            .collect::<Result<Vec<_>, BagError>>()?;
         let files = if b.files.is_empty() {
             b.relative_file_paths
                 .into_iter()
@@ -278,7 +290,7 @@ mod tests {
     fn renders_and_parses_back() {
         let m = sample();
         let y = m.to_yaml();
-        assert!(y.contains("offered_qos_profiles: \"- history: keep_last\\n  depth: 10\\n"), "{y}");
+        assert!(y.contains("        offered_qos_profiles:\n          - history: keep_last\n            depth: 10\n"), "{y}");
         assert_eq!(BagMetadata::from_yaml(&y, Path::new("x")).unwrap(), m);
     }
 

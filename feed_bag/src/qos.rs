@@ -210,6 +210,11 @@ pub fn qos_profiles_from_yaml(text: &str) -> Result<Vec<QosProfile>, BagError> {
     }
     let v: serde_yaml::Value =
         serde_yaml::from_str(text).map_err(|e| BagError::BadQos { reason: e.to_string() })?;
+    qos_profiles_from_value(&v)
+}
+
+/// As [`qos_profiles_from_yaml`], from an already parsed YAML list.
+pub(crate) fn qos_profiles_from_value(v: &serde_yaml::Value) -> Result<Vec<QosProfile>, BagError> {
     let seq = v
         .as_sequence()
         .ok_or_else(|| BagError::BadQos { reason: "expected a YAML list of profiles".into() })?;

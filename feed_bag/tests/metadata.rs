@@ -35,10 +35,14 @@ fn metadata_yaml_parses_and_counts_match_the_messages() {
         let n = msgs.iter().filter(|m| &*m.topic == name).count() as u64;
         assert_eq!(t["message_count"].as_u64(), Some(n), "{name}");
         assert_eq!(t["topic_metadata"]["serialization_format"].as_str(), Some("cdr"));
-        // Version 9: the QoS list is a string of YAML with words for enums.
-        let qos = t["topic_metadata"]["offered_qos_profiles"].as_str().unwrap();
-        assert_eq!(qos_profiles_from_yaml(qos).unwrap(), vec![QosProfile::default()]);
-        assert!(qos.contains("reliability: reliable"));
+        // Version 9: the QoS list itself, with words for enums (as rosbag2's yaml.hpp
+        // encodes it for version >= 9).
+        let qos = &t["topic_metadata"]["offered_qos_profiles"];
+        assert_eq!(qos[0]["reliability"].as_str(), Some("reliable"));
+        assert_eq!(qos[0]["history"].as_str(), Some("keep_last"));
+        assert_eq!(qos[0]["depth"].as_u64(), Some(10));
+        let text = serde_yaml::to_string(qos).unwrap();
+        assert_eq!(qos_profiles_from_yaml(&text).unwrap(), vec![QosProfile::default()]);
     }
     assert!(topics[0]["topic_metadata"]["type_description_hash"].as_str().unwrap().starts_with("RIHS01_"));
     assert_eq!(info["files"][0]["message_count"].as_u64(), Some(msgs.len() as u64));
@@ -80,6 +84,9 @@ fn mcap_records_follow_the_ros2_profile() {
     assert_eq!(stats.message_count, n);
     assert_eq!(stats.channel_count, 4);
     for c in summary.channels.values() {
+        // In the channel metadata it stays a string, words for enums.
+        let q = &c.metadata["offered_qos_profiles"];
+        assert_eq!(qos_profiles_from_yaml(q).unwrap(), vec![QosProfile::default()]);
         assert_eq!(c.message_encoding, "cdr");
         assert_eq!(c.schema.as_ref().unwrap().encoding, "ros2msg");
         assert!(c.metadata.contains_key("offered_qos_profiles"));
