@@ -161,8 +161,9 @@ impl Supervisor {
         let (y, v, a, u) = (self.last_y_mm, estimate[1], estimate[2], self.last_applied_v);
         let pp_changed = config.pole_placement != old.pole_placement;
         if pp_changed {
-            self.pole_placement = PolePlacement::new(&config.pole_placement);
-            self.pole_placement.align(y, v, a, u);
+            let mut law = PolePlacement::new(&config.pole_placement);
+            law.carry_over(&self.pole_placement);
+            self.pole_placement = law;
         }
         if let Some(mut law) = new_paper {
             law.align(y, v, a, u);

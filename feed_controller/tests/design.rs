@@ -281,3 +281,31 @@ fn zoh_of_the_plant_matches_a_fine_integration() {
     let zoh = phi * x0 + gamma * u;
     assert!((zoh - x).amax() < 1e-9 * x.amax(), "{zoh} vs {x}");
 }
+
+#[test]
+fn foh_is_exact_for_a_ramp_input_and_reduces_to_zoh_for_a_held_one() {
+    use feed_controller::design::c2d_foh;
+    // The observer's own dynamics and y-input, driven by y(t) = y0 + s·t over one period.
+    let obs = observer_gains(&PlantModel::PAPER.state_space(), &[-200.0, -200.0], &[0.0, 0.0]).unwrap();
+    let dt = 1e-3;
+    let (phi, g0, g1) = c2d_foh::<2, 1, 4>(&obs.f, &obs.h_y, dt).unwrap();
+    let (phi_z, g_z) = c2d_zoh::<2, 1, 3>(&obs.f, &obs.h_y, dt).unwrap();
+    assert!((phi - phi_z).amax() < 1e-14);
+    assert!((g0 + g1 - g_z).amax() < 1e-9 * g_z.amax(), "a held input sees Γ0 + Γ1 = Γ_zoh");
+    let (w0, y0, slope) = (Vector2::new(3.0e4, -20.0), 1.5, 600.0);
+    let f = |w: &Vector2<f64>, t: f64| obs.f * w + obs.h_y * (y0 + slope * t);
+    let (mut w, n) = (w0, 2000);
+    let h = dt / n as f64;
+    for i in 0..n {
+        let t = i as f64 * h;
+        let k1 = f(&w, t);
+        let k2 = f(&(w + k1 * (h / 2.0)), t + h / 2.0);
+        let k3 = f(&(w + k2 * (h / 2.0)), t + h / 2.0);
+        let k4 = f(&(w + k3 * h), t + h);
+        w += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+    }
+    let foh = phi * w0 + g0 * y0 + g1 * (y0 + slope * dt);
+    assert!((foh - w).amax() < 1e-8 * w.amax(), "{foh} vs {w}");
+    let zoh = phi_z * w0 + g_z * y0;
+    assert!((zoh - w).amax() > 1e3 * (foh - w).amax(), "the hold matters for this input");
+}

@@ -99,3 +99,49 @@ pub fn c2d_zoh<const N: usize, const M: usize, const S: usize>(
     let gamma = SMatrix::<f64, N, M>::from_fn(|i, j| e[(i, N + j)] * scales[j]);
     Ok((phi, gamma))
 }
+
+/// First-order-hold (triangle-hold) discretisation of `ẋ = A·x + B·v` for an input `v` that moves
+/// linearly from `v[k]` to `v[k+1]` over the period (a sampled measurement such as the position):
+/// `x[k+1] = Φ·x[k] + Γ0·v[k] + Γ1·v[k+1]`, exact for piecewise-linear inputs. From the exponential
+/// of `[[A, B, 0], [0, 0, I/dt], [0, 0, 0]]·dt` (Franklin, Powell & Workman, Digital Control, §6.3).
+/// `S` must be `N + 2·M` (checked at compile time). Returns `(Φ, Γ0, Γ1)`.
+///
+/// Why it matters here: the reduced-order observer feeds `y` through a gain of ≈ 4.7·10⁶; a
+/// zero-order hold on `y` treats a moving axis as standing still for a period, which biases the
+/// acceleration estimate and costs 0.6 mm on the paper's sine (5.43 instead of 4.83 mm).
+#[allow(clippy::type_complexity)]
+pub fn c2d_foh<const N: usize, const M: usize, const S: usize>(
+    a: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, M>,
+    dt_s: f64,
+) -> Result<(SMatrix<f64, N, N>, SMatrix<f64, N, M>, SMatrix<f64, N, M>), DesignError> {
+    const { assert!(S == N + 2 * M, "c2d_foh: S must equal N + 2·M") };
+    if !(dt_s > 0.0) || !dt_s.is_finite() {
+        return Err(DesignError::BadPeriod(dt_s));
+    }
+    let mut scales = [1.0; M];
+    let mut aug = SMatrix::<f64, S, S>::zeros();
+    for i in 0..N {
+        for j in 0..N {
+            aug[(i, j)] = a[(i, j)] * dt_s;
+        }
+    }
+    for (j, scale) in scales.iter_mut().enumerate() {
+        let norm = b.column(j).norm();
+        finite("input matrix entry", norm)?;
+        if norm > 0.0 {
+            *scale = norm;
+        }
+        for i in 0..N {
+            aug[(i, N + j)] = b[(i, j)] / *scale * dt_s;
+        }
+        // (I/dt)·dt
+        aug[(N + j, N + M + j)] = 1.0;
+    }
+    let e = expm(&aug)?;
+    let phi = SMatrix::<f64, N, N>::from_fn(|i, j| e[(i, j)]);
+    let held = SMatrix::<f64, N, M>::from_fn(|i, j| e[(i, N + j)] * scales[j]);
+    let ramp = SMatrix::<f64, N, M>::from_fn(|i, j| e[(i, N + M + j)] * scales[j]);
+    // v(t) = v[k] + (v[k+1] − v[k])·t/dt  ⇒  Γ0 = held − ramp, Γ1 = ramp.
+    Ok((phi, held - ramp, ramp))
+}

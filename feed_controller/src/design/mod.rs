@@ -9,14 +9,14 @@
 //! - [`placement`]: controllability, characteristic polynomials of pole sets, Ackermann's formula,
 //!   the reference gain for zero steady-state error.
 //! - [`observer`]: the reduced-order observer of Section 2.2 (Eq. 9–16).
-//! - [`discrete`]: the matrix exponential and zero-order-hold discretisation.
+//! - [`discrete`]: the matrix exponential, zero- and first-order-hold discretisation.
 
 pub mod discrete;
 pub mod observer;
 pub mod placement;
 pub mod plant;
 
-pub use discrete::{c2d_zoh, expm};
+pub use discrete::{c2d_foh, c2d_zoh, expm};
 pub use observer::{observer_gains, ReducedObserver};
 pub use placement::{
     acker, characteristic_polynomial, controllability_matrix, controllability_rank, reference_gain,

@@ -1,7 +1,10 @@
 //! Pole placement with the discrete reduced-order observer (Section 2, Fig. 4).
 //!
-//! `u = N·r − K·x̂`, `x̂ = [y, v̂, â]` from the reduced-order observer of Eq. 14–16, discretised with a
-//! zero-order hold at the loop rate. The observer integrates the *applied* (saturated) command:
+//! `u = N·r − K·x̂`, `x̂ = [y, v̂, â]` from the reduced-order observer of Eq. 14–16, discretised at the
+//! loop rate: zero-order hold on the command (the drive holds it), first-order hold on the measured
+//! position (the axis moves between samples; see [`crate::design::discrete::c2d_foh`]). So the
+//! observer steps from sample k to k+1 when `y[k+1]` arrives, at the start of `update`.
+//! The observer integrates the *applied* (saturated) command:
 //! for this structure that is the whole anti-windup, because the observer is the controller's only
 //! dynamic state. It then keeps describing the plant as it really is while the drive saturates or
 //! while another law is in charge, and the feedback recovers without overshoot from saturation.
@@ -13,6 +16,7 @@
 
 use nalgebra::{Matrix2, RowVector3, Vector2, Vector3};
 
+use crate::design::discrete::c2d_foh;
 use crate::design::{self, c2d_zoh, DesignError, PlantModel, ReducedObserver};
 
 use super::{ControlLaw, LawOutput, ReferenceMm};
@@ -38,10 +42,12 @@ pub struct PolePlacementDesign {
     pub n_ref: f64,
     /// The continuous observer (Eq. 14–16).
     pub observer: ReducedObserver,
-    /// Its zero-order-hold discretisation: `w[k+1] = phi·w[k] + gamma_u·u[k] + gamma_y·y[k]`.
+    /// Its discretisation: `w[k+1] = phi·w[k] + gamma_u·u[k] + gamma_y0·y[k] + gamma_y1·y[k+1]`
+    /// (zero-order hold on u, first-order hold on y).
     pub phi: Matrix2<f64>,
     pub gamma_u: Vector2<f64>,
-    pub gamma_y: Vector2<f64>,
+    pub gamma_y0: Vector2<f64>,
+    pub gamma_y1: Vector2<f64>,
     pub feedforward: bool,
     /// Feed-forward gains on ṙ [V/(mm/s)] and r̈ [V/(mm/s²)] (used only with `feedforward`).
     pub k_ff_velocity: f64,
@@ -62,8 +68,8 @@ impl PolePlacementDesign {
         let k = design::acker(&ss.a, &ss.b, &poles.re, &poles.im)?;
         let n_ref = design::reference_gain(&ss.a, &ss.b, &ss.c, &k)?;
         let observer = design::observer_gains(&ss, &observer_poles.re, &observer_poles.im)?;
-        let inputs = nalgebra::Matrix2::from_columns(&[observer.h_u, observer.h_y]);
-        let (phi, gamma) = c2d_zoh::<2, 2, 4>(&observer.f, &inputs, dt_s)?;
+        let (phi, gamma_u) = c2d_zoh::<2, 1, 3>(&observer.f, &observer.h_u, dt_s)?;
+        let (_, gamma_y0, gamma_y1) = c2d_foh::<2, 1, 4>(&observer.f, &observer.h_y, dt_s)?;
         Ok(PolePlacementDesign {
             model,
             poles,
@@ -73,8 +79,9 @@ impl PolePlacementDesign {
             n_ref,
             observer,
             phi,
-            gamma_u: gamma.column(0).into_owned(),
-            gamma_y: gamma.column(1).into_owned(),
+            gamma_u,
+            gamma_y0,
+            gamma_y1,
             feedforward,
             k_ff_velocity: k[1] + model.a0 / model.gain,
             k_ff_acceleration: k[2] + model.a1 / model.gain,
@@ -87,17 +94,43 @@ impl PolePlacementDesign {
 pub struct PolePlacement {
     design: PolePlacementDesign,
     w: Vector2<f64>,
-    /// The measurement of the current sample, for the observer step in `applied`.
+    /// The measurement of the current sample (set by `update`).
     y_mm: f64,
-    /// Whether `y_mm` is a valid measurement not yet consumed by `applied`.
-    y_fresh: bool,
+    y_valid: bool,
+    /// The previous sample's measurement and applied command, for the observer step at the next
+    /// `update`; `pending` says they are valid.
+    y_prev_mm: f64,
+    u_prev_v: f64,
+    pending: bool,
     estimate: Vector3<f64>,
 }
 
 impl PolePlacement {
     /// A law at rest (x̂ = 0); call [`ControlLaw::align`] to start it on a moving plant.
     pub fn new(design: &PolePlacementDesign) -> PolePlacement {
-        PolePlacement { design: *design, w: Vector2::zeros(), y_mm: 0.0, y_fresh: false, estimate: Vector3::zeros() }
+        PolePlacement {
+            design: *design,
+            w: Vector2::zeros(),
+            y_mm: 0.0,
+            y_valid: false,
+            y_prev_mm: 0.0,
+            u_prev_v: 0.0,
+            pending: false,
+            estimate: Vector3::zeros(),
+        }
+    }
+
+    /// Takes over `old`'s state estimate and pending observer step (for a re-design between two
+    /// cycles, e.g. new poles or a new rate): the estimate continues without a transient.
+    pub fn carry_over(&mut self, old: &PolePlacement) {
+        self.w = self.design.observer.w_for_state(&old.estimate);
+        self.estimate = old.estimate;
+        self.y_prev_mm = old.y_prev_mm;
+        self.u_prev_v = old.u_prev_v;
+        self.pending = old.pending;
+        self.y_mm = old.y_mm;
+        // `old.estimate` belongs to the sample whose step is pending, as `w` does.
+        self.y_valid = false;
     }
 
     pub fn design(&self) -> &PolePlacementDesign {
@@ -125,8 +158,9 @@ impl PolePlacement {
 impl ControlLaw for PolePlacement {
     fn update(&mut self, y_mm: f64, r: &ReferenceMm) -> LawOutput {
         if !y_mm.is_finite() {
-            // Nothing to estimate from: no command, and `applied` will not integrate.
-            self.y_fresh = false;
+            // Nothing to estimate from: no command, and the observer holds its state.
+            self.y_valid = false;
+            self.pending = false;
             return LawOutput {
                 command_v: 0.0,
                 velocity_mm_s: self.estimate[1],
@@ -134,8 +168,13 @@ impl ControlLaw for PolePlacement {
                 reference_model_mm: f64::NAN,
             };
         }
+        let d = &self.design;
+        if self.pending {
+            self.w = d.phi * self.w + d.gamma_u * self.u_prev_v + d.gamma_y0 * self.y_prev_mm + d.gamma_y1 * y_mm;
+            self.pending = false;
+        }
         self.y_mm = y_mm;
-        self.y_fresh = true;
+        self.y_valid = true;
         self.estimate = self.design.observer.estimate(&self.w, y_mm);
         LawOutput {
             command_v: self.control(&self.estimate, r),
@@ -146,12 +185,13 @@ impl ControlLaw for PolePlacement {
     }
 
     fn applied(&mut self, u_applied_v: f64, _saturated: bool) {
-        if !self.y_fresh || !u_applied_v.is_finite() {
+        if !self.y_valid || !u_applied_v.is_finite() {
             return;
         }
-        let d = &self.design;
-        self.w = d.phi * self.w + d.gamma_u * u_applied_v + d.gamma_y * self.y_mm;
-        self.y_fresh = false;
+        self.y_prev_mm = self.y_mm;
+        self.u_prev_v = u_applied_v;
+        self.pending = true;
+        self.y_valid = false;
     }
 
     fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, _u_v: f64) {
@@ -160,7 +200,8 @@ impl ControlLaw for PolePlacement {
             self.w = self.design.observer.w_for_state(&x);
             self.estimate = x;
             self.y_mm = y_mm;
-            self.y_fresh = false;
+            self.y_valid = false;
+            self.pending = false;
         }
     }
 }
