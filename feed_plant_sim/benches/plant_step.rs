@@ -23,12 +23,9 @@ fn ns_per_step(config: &PlantConfig, steps: u32) -> f64 {
 
 fn main() {
     let steps = 2_000_000;
-    let mut linear = PlantConfig::default();
-    linear.friction_coulomb_v = 0.0;
-    linear.friction_stribeck_v = 0.0;
+    let linear = PlantConfig { friction_coulomb_v: 0.0, friction_stribeck_v: 0.0, ..PlantConfig::default() };
     let friction = PlantConfig::default();
-    let mut noisy = PlantConfig::default();
-    noisy.noise_stddev_m = 1e-6;
+    let noisy = PlantConfig { noise_stddev_m: 1e-6, ..PlantConfig::default() };
     for (name, config) in [("linear (no friction)", &linear), ("friction, 10 substeps", &friction), ("friction + noise", &noisy)] {
         let best = (0..5).map(|_| ns_per_step(config, steps)).fold(f64::INFINITY, f64::min);
         println!("plant step, {name:<22}: {best:7.1} ns/step  (20 s at 1 kHz: {:.3} ms)", best * 20_000.0 / 1e6);

@@ -186,9 +186,10 @@ impl Plant {
         self.nan_commands = 0;
         self.external_disturbance_v = 0.0;
         self.noise = GaussianNoise::new(self.config.noise_seed);
-        // With friction on, an axis at rest under no drive is held by static friction.
-        self.last = rest_state(self.config.initial_position_m, self.total_disturbance_v(), self.nonlinear_friction);
-        self.last.stuck = self.nonlinear_friction && !self.friction.can_break_away(-self.total_disturbance_v());
+        // With friction on, an axis at rest is held unless the disturbance alone breaks it away.
+        let disturbance_v = self.total_disturbance_v();
+        let stuck = self.nonlinear_friction && !self.friction.can_break_away(-disturbance_v);
+        self.last = rest_state(self.config.initial_position_m, disturbance_v, stuck);
         self.measure();
     }
 

@@ -65,7 +65,8 @@ fn out_of_range_values_are_refused_by_the_table_with_reasons() {
 
 #[test]
 fn inconsistent_sets_are_refused_by_from_params_with_reasons() {
-    let cases: [(&[(&str, Value)], &str, &str); 3] = [
+    type Overrides = &'static [(&'static str, Value)];
+    let cases: [(Overrides, &str, &str); 3] = [
         (&[("stroke.min_m", Value::Double(0.2))], "stroke.min_m", "must be below stroke.max_m"),
         (&[("initial_position_m", Value::Double(0.1))], "initial_position_m", "strictly inside the stroke"),
         (
@@ -87,8 +88,7 @@ fn inconsistent_sets_are_refused_by_from_params_with_reasons() {
 
 #[test]
 fn hand_built_invalid_configs_are_refused_by_new_and_reconfigure() {
-    let mut bad = PlantConfig::default();
-    bad.saturation_v = -1.0;
+    let bad = PlantConfig { saturation_v: -1.0, ..PlantConfig::default() };
     let err = Plant::new(&bad).unwrap_err();
     assert!(matches!(&err, ConfigError::Invalid { name: "saturation_v", .. }), "{err}");
     assert!(err.to_string().contains("saturation_v"));
@@ -98,8 +98,7 @@ fn hand_built_invalid_configs_are_refused_by_new_and_reconfigure() {
         plant.step(1.0);
     }
     let before = plant.state();
-    let mut nan = PlantConfig::default();
-    nan.friction_coulomb_v = f64::NAN;
+    let nan = PlantConfig { friction_coulomb_v: f64::NAN, ..PlantConfig::default() };
     assert!(plant.reconfigure(&nan).unwrap_err().to_string().contains("finite"));
     assert_eq!(plant.config(), &PlantConfig::default(), "nothing changed");
     assert_eq!(plant.state(), before);

@@ -24,8 +24,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn stepping_allocates_nothing() {
-    let mut config = PlantConfig::default();
-    config.noise_stddev_m = 1e-6;
+    let config = PlantConfig { noise_stddev_m: 1e-6, ..PlantConfig::default() };
     let mut plant = Plant::new(&config).unwrap();
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let mut sum = 0.0;
