@@ -93,7 +93,7 @@ fn validate_common(
     check("mrac.reference_model.a1", a1, a1 > 0.0, "must be > 0 (a stable reference model)")?;
     check("mrac.reference_model.a0", a0, a0 > 0.0, "must be > 0 (a stable reference model)")?;
     check("mrac.leakage", leakage, leakage >= 0.0, "must be ≥ 0 (σ-modification; 0 = off)")?;
-    if !(theta_norm_max > 0.0) {
+    if theta_norm_max.is_nan() || theta_norm_max <= 0.0 {
         return Err(MracConfigError::Invalid {
             name: "mrac.theta_norm_max",
             value: theta_norm_max,

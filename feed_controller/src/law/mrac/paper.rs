@@ -418,6 +418,19 @@ mod tests {
     }
 
     #[test]
+    fn on_feed_plant_sim_follows_the_model_and_stays_bounded_with_friction() {
+        use crate::law::mrac::test_plant::{feed_plant_sim, run_sine_on};
+        let mut law = MracPaper::new(&MracPaperConfig::default(), 1e-3);
+        let run = run_sine_on(&mut feed_plant_sim(Friction::Off), &mut law, 20.0, |l| l.theta().to_vec());
+        println!("paper on feed_plant_sim, no friction: {run}");
+        assert!(run.model_error_peak_last_2s_mm <= 0.01, "{run}");
+        let mut law = MracPaper::new(&MracPaperConfig::default(), 1e-3);
+        let run = run_sine_on(&mut feed_plant_sim(Friction::Paper), &mut law, 60.0, |l| l.theta().to_vec());
+        println!("paper on feed_plant_sim, friction: {run}");
+        assert!(run.model_error_peak_last_2s_mm < 5.0 && run.theta_norm_max < DEFAULT_THETA_NORM_MAX, "{run}");
+    }
+
+    #[test]
     fn ns_per_update() {
         let mut law = MracPaper::new(&MracPaperConfig::default(), 1e-3);
         let ns = crate::law::mrac::test_plant::ns_per_step(&mut law);

@@ -65,6 +65,42 @@ impl TestPlant {
     }
 }
 
+/// What the closed-loop runners need of a plant (paper units).
+pub(crate) trait LoopPlant {
+    fn step_v(&mut self, u_v: f64);
+    fn measured_mm(&self) -> f64;
+}
+
+impl LoopPlant for TestPlant {
+    fn step_v(&mut self, u_v: f64) {
+        self.step(u_v, 0.0);
+    }
+    fn measured_mm(&self) -> f64 {
+        self.measured_position_mm()
+    }
+}
+
+/// The colleague's simulator (SI at its boundary; Karnopp stick-slip friction).
+impl LoopPlant for feed_plant_sim::Plant {
+    fn step_v(&mut self, u_v: f64) {
+        self.step(u_v);
+    }
+    fn measured_mm(&self) -> f64 {
+        self.measured_position_m() * 1e3
+    }
+}
+
+/// feed_plant_sim at 1 kHz with its default 1 µm quantisation, friction on (its defaults
+/// 0.2 V + 0.1 V) or off.
+pub(crate) fn feed_plant_sim(friction: Friction) -> feed_plant_sim::Plant {
+    let mut cfg = feed_plant_sim::PlantConfig { rate_hz: 1.0 / DT_S, ..Default::default() };
+    if friction == Friction::Off {
+        cfg.friction_coulomb_v = 0.0;
+        cfg.friction_stribeck_v = 0.0;
+    }
+    feed_plant_sim::Plant::new(&cfg).expect("feed_plant_sim config")
+}
+
 fn sine_reference(t_s: f64) -> ReferenceMm {
     let (s, c) = (SINE_OMEGA_RAD_S * t_s).sin_cos();
     ReferenceMm {
@@ -123,7 +159,16 @@ pub(crate) fn run_sine<L: ControlLaw>(
     friction: Friction,
     theta_of: impl Fn(&L) -> Vec<f64>,
 ) -> SineRun {
-    let mut plant = TestPlant::new(friction);
+    run_sine_on(&mut TestPlant::new(friction), law, duration_s, theta_of)
+}
+
+/// [`run_sine`] on any plant.
+pub(crate) fn run_sine_on<L: ControlLaw>(
+    plant: &mut dyn LoopPlant,
+    law: &mut L,
+    duration_s: f64,
+    theta_of: impl Fn(&L) -> Vec<f64>,
+) -> SineRun {
     let steps = (duration_s / DT_S).round() as usize;
     let last_2s = steps - (2.0 / DT_S) as usize;
     let mut run = SineRun {
@@ -137,11 +182,11 @@ pub(crate) fn run_sine<L: ControlLaw>(
     for k in 0..steps {
         let t = k as f64 * DT_S;
         let r = sine_reference(t);
-        let y = plant.measured_position_mm();
+        let y = plant.measured_mm();
         let out = law.update(y, &r);
         let u = out.command_v.clamp(-U_MAX_V, U_MAX_V);
         law.applied(u, out.command_v.abs() > U_MAX_V);
-        plant.step(u, 0.0);
+        plant.step_v(u);
         let e0 = (y - out.reference_model_mm).abs();
         for (last, threshold) in run.last_model_error_above_s.iter_mut().zip(MODEL_ERROR_THRESHOLDS_MM) {
             if e0 > threshold + 1e-9 {

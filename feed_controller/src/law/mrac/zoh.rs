@@ -150,6 +150,21 @@ mod tests {
     }
 
     #[test]
+    fn agrees_with_design_c2d_zoh_on_the_plant() {
+        // The position plant Gv(s)/s at 1 kHz: two independent algorithms (Padé/Van Loan there).
+        let a = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -35_284.37, -67.3);
+        let b = nalgebra::Vector3::new(0.0, 0.0, 7_021_589.65);
+        let mine = zoh(&a, &b, 1e-3);
+        let (phi, gamma) = crate::design::c2d_zoh::<3, 1, 4>(&a, &b, 1e-3).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((mine.ad[(i, j)] - phi[(i, j)]).abs() <= 1e-11 * phi[(i, j)].abs().max(1.0));
+            }
+            assert!((mine.bd[i] - gamma[i]).abs() <= 1e-11 * gamma[i].abs().max(1.0), "{} vs {}", mine.bd[i], gamma[i]);
+        }
+    }
+
+    #[test]
     fn poles_expand_to_polynomial() {
         // (s+1)(s+2)(s+3) = s³ + 6s² + 11s + 6
         assert_eq!(poly_from_real_poles([1.0, 2.0, 3.0]), [6.0, 11.0, 6.0]);
