@@ -74,9 +74,12 @@ impl LinearFile {
         let opts = LinearReaderOptions::default()
             .with_skip_end_magic(true)
             .with_prevalidate_chunk_crcs(true)
-            // No record can be longer than the file; this stops a garbage length from
-            // allocating gigabytes.
-            .with_record_length_limit(usize::try_from(len).unwrap_or(usize::MAX));
+            // Caps what a garbage length can make us allocate. The limit also applies to a
+            // chunk's decompressed size, which exceeds the file's size whenever compression
+            // works, so it is generous: 256 times the file, at least 256 MiB, at most 4 GiB.
+            .with_record_length_limit(
+                usize::try_from(len.saturating_mul(256).clamp(256 << 20, 4 << 30)).unwrap_or(usize::MAX),
+            );
         Ok(LinearFile {
             path: path.to_path_buf(),
             file: BufReader::with_capacity(256 * 1024, open(path)?),

@@ -110,3 +110,23 @@ fn truncated_copies_read_whole_chunks_and_repair() {
     }
     assert!(last > 0);
 }
+
+/// Regression: the record length limit once equalled the file size, and a torn file whose
+/// closed chunk decompressed to more than the whole file read as empty.
+#[test]
+fn torn_file_smaller_than_its_decompressed_chunk() {
+    let dir = fresh("tiny");
+    let mut w = BagWriter::create(&dir, small_chunks()).unwrap();
+    let t = w.add_topic(custom_topic()).unwrap();
+    for i in 0..1000u64 {
+        w.write(t, i * 100_000, &custom_cdr(0, 0.0)).unwrap(); // 0..99.9 ms: one chunk
+    }
+    w.write(t, 100_000_000, &custom_cdr(1, 1.0)).unwrap(); // closes it, opens the next
+    std::mem::forget(w);
+    let file = dir.join("tiny_0.mcap");
+    let size = std::fs::metadata(&file).unwrap().len();
+    assert!(size < 1000 * 47, "the chunk compresses: {size} bytes");
+    assert_eq!(read_all(&dir).len(), 1000);
+    assert_eq!(repair(&dir).unwrap().repaired_files[0].messages_recovered, 1000);
+    assert_eq!(read_all(&dir).len(), 1000);
+}
