@@ -121,6 +121,9 @@ pub struct MracPaper {
     /// this one, ramping the sampled signals from their previous values); false at the start and
     /// right after `align`, whose states already describe the present sample.
     primed: bool,
+    /// (velocity, acceleration, u) of an `align` that completes at the next `update`, on that
+    /// sample's measurement.
+    pending_align: Option<(f64, f64, f64)>,
 }
 
 impl MracPaper {
@@ -167,6 +170,7 @@ impl MracPaper {
             sample_valid: false,
             last_applied_v: 0.0,
             primed: false,
+            pending_align: None,
         })
     }
 
@@ -218,6 +222,10 @@ impl ControlLaw for MracPaper {
         if !self.sample_valid {
             return self.output(self.last_applied_v);
         }
+        let pending_align = self.pending_align.take();
+        if let (Some((v, a, u)), false) = (pending_align, self.primed) {
+            self.init_filters(y_mm, v, a, u);
+        }
         let w2 = if self.primed { ramp(&self.lag, self.w2, self.y_mm, y_mm) } else { self.w2 };
         let w = Vector4::new(r.position, self.w1, y_mm, w2);
         if self.primed {
@@ -230,6 +238,9 @@ impl ControlLaw for MracPaper {
         self.w = w;
         self.y_mm = y_mm;
         self.r_mm = r.position;
+        if let Some((v, a, _)) = pending_align {
+            self.align_model(y_mm, v, a);
+        }
         self.e0_mm = y_mm - self.model_state[0];
         self.output(self.theta.dot(&w))
     }
@@ -249,10 +260,33 @@ impl ControlLaw for MracPaper {
     }
 
     /// Reference model onto the plant (ym = y, ẏm = v; ÿm follows from r), the u- and y-filters
-    /// and 1/L onto their steady states for the present u and y, so e0 = 0 at the switch. Call it
-    /// before `update` of the same sample.
+    /// and 1/L onto their steady states for the present u and y, so e0 = 0 at the switch.
+    ///
+    /// A law that has been fed every sample (`update` + `applied`, as the supervisor does for
+    /// inactive laws) keeps its regressor filters: they already describe the plant's true input
+    /// and output. The alignment takes effect at once and is completed at the next `update` on its
+    /// own measurement, so e0 = 0 there whether `align` was called before `update` of the same
+    /// sample or between samples with the previous one's values.
     fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64) {
+        if !self.primed {
+            self.init_filters(y_mm, velocity_mm_s, acceleration_mm_s2, u_v);
+        }
+        self.align_model(y_mm, velocity_mm_s, acceleration_mm_s2);
+        self.e0_mm = 0.0;
+        self.last_applied_v = u_v;
+        self.pending_align = Some((velocity_mm_s, acceleration_mm_s2, u_v));
+    }
+}
+
+impl MracPaper {
+    /// Reference model onto the plant: ym = y, ẏm = v (ÿm follows from r).
+    fn align_model(&mut self, y_mm: f64, velocity_mm_s: f64, _acceleration_mm_s2: f64) {
         self.model_state = Vector2::new(y_mm, velocity_mm_s);
+    }
+
+    /// Filters of a law that has not been running onto their steady states for the present
+    /// u and y (a law fed every sample keeps its own: they describe the plant's true history).
+    fn init_filters(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64) {
         let dc = self.lag.bd[0] / (1.0 - self.lag.ad[0]);
         self.w1 = dc * u_v;
         self.w2 = dc * y_mm;
@@ -262,9 +296,6 @@ impl ControlLaw for MracPaper {
         self.derivatives.align(y_mm, velocity_mm_s, acceleration_mm_s2);
         self.y_mm = y_mm;
         self.r_mm = y_mm;
-        self.e0_mm = 0.0;
-        self.last_applied_v = u_v;
-        self.primed = false;
     }
 }
 
@@ -367,6 +398,34 @@ mod tests {
         assert_eq!(out.reference_model_mm, 12.5);
         assert_eq!(law.model_error_mm(), 0.0);
         assert!((out.velocity_mm_s - 30.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn align_between_samples_zeroes_the_model_error_at_the_next_one() {
+        let mut law = MracPaper::new(&MracPaperConfig::default(), 1e-3);
+        law.align(12.5, 30.0, 0.0, 1.5);
+        let y_next = 12.5 + 30.0 * 1e-3;
+        let out = law.update(y_next, &ReferenceMm { position: 13.0, ..Default::default() });
+        assert_eq!(out.reference_model_mm, y_next);
+        assert_eq!(law.model_error_mm(), 0.0);
+    }
+
+    #[test]
+    fn bumpless_switch_in_closed_loop() {
+        // From the low-gain point the paper scheme converges to (frozen), after a P law.
+        let mut cfg = MracPaperConfig { adaptation_enabled: false, ..Default::default() };
+        let mut adapted = MracPaper::new(&MracPaperConfig::default(), 1e-3);
+        crate::law::mrac::test_plant::run_sine(&mut adapted, 20.0, Friction::Off, |l| l.theta().to_vec());
+        cfg.theta_initial[..4].copy_from_slice(adapted.theta());
+        cfg.theta_initial_len = 4;
+        let mut law = MracPaper::new(&cfg, 1e-3);
+        let s = crate::law::mrac::test_plant::run_switch(&mut law, 1.0);
+        println!("paper switch: {s:?}");
+        assert_eq!(s.model_error_at_switch_mm, 0.0);
+        // After the switch ym runs from y towards r at the model's speed: e0 is bounded by the
+        // gap the P law left, and the law (whose filters ran all along) then follows the model.
+        assert!(s.model_error_peak_mm < 1.2 * s.tracking_error_at_switch_mm, "{s:?}");
+        assert!(s.model_error_peak_last_200ms_mm < 0.05, "{s:?}");
     }
 
     #[test]

@@ -199,6 +199,9 @@ pub struct MracRd3 {
     /// this one, ramping the sampled signals from their previous values); false at the start and
     /// right after `align`, whose states already describe the present sample.
     primed: bool,
+    /// (velocity, acceleration, u) of an `align` that completes at the next `update`, on that
+    /// sample's measurement.
+    pending_align: Option<(f64, f64, f64)>,
 }
 
 impl MracRd3 {
@@ -251,6 +254,7 @@ impl MracRd3 {
             sample_valid: false,
             last_applied_v: 0.0,
             primed: false,
+            pending_align: None,
         })
     }
 
@@ -311,6 +315,10 @@ impl ControlLaw for MracRd3 {
         if !self.sample_valid {
             return self.output(self.last_applied_v);
         }
+        let pending_align = self.pending_align.take();
+        if let (Some((v, a, u)), false) = (pending_align, self.primed) {
+            self.init_filters(y_mm, v, a, u);
+        }
         if self.primed {
             self.y_filter = self.inv_lambda.step_ramp(&self.y_filter, self.y_mm, y_mm);
             self.model_state = self.wm.step_ramp(&self.model_state, self.r_mm, r.position);
@@ -329,6 +337,9 @@ impl ControlLaw for MracRd3 {
         self.omega = omega;
         self.y_mm = y_mm;
         self.r_mm = r.position;
+        if let Some((v, a, _)) = pending_align {
+            self.align_model(y_mm, v, a);
+        }
         let ym = self.model_state[0];
         self.e0_mm = y_mm - ym;
         // φ = −Wm·ω: its r-component is −ym.
@@ -361,14 +372,42 @@ impl ControlLaw for MracRd3 {
 
     /// Reference model onto the plant (ym = y, ẏm = v, ÿm = a); the u-filter onto its steady
     /// state for the present u, the y-filter onto a ramp through (y, v); the Wm bank onto its
-    /// steady state for the resulting regressor, so e0 = 0 and ε ≈ 0 at the switch. Call it
-    /// before `update` of the same sample.
+    /// steady state for the resulting regressor, so e0 = 0 and ε ≈ 0 at the switch.
+    ///
+    /// A law that has been fed every sample (`update` + `applied`, as the supervisor does for
+    /// inactive laws) keeps its regressor filters: they already describe the plant's true input
+    /// and output. The alignment takes effect at once and is completed at the next `update` on its
+    /// own measurement, so e0 = 0 there whether `align` was called before `update` of the same
+    /// sample or between samples with the previous one's values.
     fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64) {
-        let pf = self.filter_pole;
+        if !self.primed {
+            self.init_filters(y_mm, velocity_mm_s, acceleration_mm_s2, u_v);
+        }
+        self.align_model(y_mm, velocity_mm_s, acceleration_mm_s2);
+        self.e0_mm = 0.0;
+        self.last_applied_v = u_v;
+        self.pending_align = Some((velocity_mm_s, acceleration_mm_s2, u_v));
+    }
+}
+
+impl MracRd3 {
+    /// Reference model onto the plant: ym = y, ẏm = v, ÿm = a.
+    fn align_model(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64) {
         self.model_state = Vector3::new(y_mm, velocity_mm_s, acceleration_mm_s2);
+    }
+
+    /// Filters of a law that has not been running onto their steady states: the u-filter for
+    /// a constant u, the y-filter for y moving with (v, a), the Wm bank for the resulting
+    /// regressor (a law fed every sample keeps its own: they describe the plant's true history).
+    fn init_filters(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64) {
+        let pf = self.filter_pole;
         self.u_filter = Vector2::new(u_v / (pf * pf), 0.0);
-        // z = y/Λ for y = y0 + v·t in steady state: z = y/pf² − 2v/pf³, ż = v/pf².
-        self.y_filter = Vector2::new(y_mm / (pf * pf) - 2.0 * velocity_mm_s / pf.powi(3), velocity_mm_s / (pf * pf));
+        // 1/(s+pf)² = Σ (−1)^k (k+1) s^k / pf^(k+2) applied to y, ẏ, ÿ.
+        let (v, a) = (velocity_mm_s, acceleration_mm_s2);
+        self.y_filter = Vector2::new(
+            y_mm / pf.powi(2) - 2.0 * v / pf.powi(3) + 3.0 * a / pf.powi(4),
+            v / pf.powi(2) - 2.0 * a / pf.powi(3),
+        );
         let (w1a, w1b) = self.alpha_over_lambda(&self.u_filter);
         let (w2a, w2b) = self.alpha_over_lambda(&self.y_filter);
         // The reference is not known here; y stands in for it.
@@ -381,9 +420,6 @@ impl ControlLaw for MracRd3 {
         self.derivatives.align(y_mm, velocity_mm_s, acceleration_mm_s2);
         self.y_mm = y_mm;
         self.r_mm = y_mm;
-        self.e0_mm = 0.0;
-        self.last_applied_v = u_v;
-        self.primed = false;
     }
 }
 
@@ -495,6 +531,32 @@ mod tests {
         assert_eq!(out.reference_model_mm, -3.0);
         assert_eq!(law.model_error_mm(), 0.0);
         assert!((out.velocity_mm_s - 40.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn align_between_samples_zeroes_the_model_error_at_the_next_one() {
+        let mut law = MracRd3::new(&MracRd3Config::default(), 1e-3);
+        law.align(-3.0, 40.0, 200.0, 0.7);
+        let y_next = -3.0 + 40.0 * 1e-3;
+        let out = law.update(y_next, &ReferenceMm { position: -2.0, ..Default::default() });
+        assert_eq!(out.reference_model_mm, y_next);
+        assert_eq!(law.model_error_mm(), 0.0);
+    }
+
+    #[test]
+    fn bumpless_switch_in_closed_loop() {
+        let m = rd3_matching_parameters(KP, PLANT_DEN, &MracRd3Config::default()).unwrap();
+        let mut cfg = MracRd3Config { adaptation_enabled: false, rho_initial: m.rho, ..Default::default() };
+        cfg.theta_initial = m.theta;
+        cfg.theta_initial_len = 6;
+        let mut law = MracRd3::new(&cfg, 1e-3);
+        let s = crate::law::mrac::test_plant::run_switch(&mut law, 1.0);
+        println!("rd3 (θ*) switch: {s:?}");
+        assert_eq!(s.model_error_at_switch_mm, 0.0);
+        // After the switch ym runs from y towards r at the model's speed: e0 is bounded by the
+        // gap the P law left, and the law (whose filters ran all along) then follows the model.
+        assert!(s.model_error_peak_mm < 1.2 * s.tracking_error_at_switch_mm, "{s:?}");
+        assert!(s.model_error_peak_last_200ms_mm < 0.05, "{s:?}");
     }
 
     #[test]

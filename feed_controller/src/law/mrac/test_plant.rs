@@ -258,3 +258,62 @@ pub(crate) fn ns_per_step<L: ControlLaw + Clone>(law: &mut L) -> f64 {
     assert!(sink.is_finite());
     ns
 }
+
+/// What a switch measured: |e0| at the first sample under the new law, |r − y| there (what the
+/// aligned reference model must still catch up, at its own speed), the peak |e0| over the run and
+/// over its last 0.2 s.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Switch {
+    pub model_error_at_switch_mm: f64,
+    pub tracking_error_at_switch_mm: f64,
+    pub model_error_peak_mm: f64,
+    pub model_error_peak_last_200ms_mm: f64,
+}
+
+/// Loop gain 0.2·199 ≈ 40 1/s, well below the 188 rad/s resonance (gain margin ≈ 1.7).
+const P_GAIN_V_PER_MM: f64 = 0.2;
+
+/// A bumpless switch: 1 s of the sine under a plain P law `u = 0.2·(r − y)` while `law` is fed the
+/// same samples and the applied command (as the supervisor feeds inactive laws; its adaptation
+/// should be frozen by the caller's config), then `align` with the plant's true velocity and
+/// acceleration (as a perfect observer would give) and the last applied command, between
+/// samples, and `duration_s` more under `law`.
+pub(crate) fn run_switch<L: ControlLaw>(law: &mut L, duration_s: f64) -> Switch {
+    let mut plant = TestPlant::new(Friction::Off);
+    let mut u = 0.0;
+    let before = (1.0 / DT_S) as usize;
+    for k in 0..before {
+        let r = sine_reference(k as f64 * DT_S);
+        let y = plant.measured_position_mm();
+        law.update(y, &r);
+        u = (P_GAIN_V_PER_MM * (r.position - y)).clamp(-U_MAX_V, U_MAX_V);
+        law.applied(u, false);
+        plant.step(u, 0.0);
+    }
+    law.align(plant.measured_position_mm(), plant.x[1], plant.x[2], u);
+    let after = (duration_s / DT_S) as usize;
+    let mut s = Switch {
+        model_error_at_switch_mm: f64::NAN,
+        tracking_error_at_switch_mm: f64::NAN,
+        model_error_peak_mm: 0.0,
+        model_error_peak_last_200ms_mm: 0.0,
+    };
+    for k in before..before + after {
+        let y = plant.measured_position_mm();
+        let r = sine_reference(k as f64 * DT_S);
+        let out = law.update(y, &r);
+        let e0 = (y - out.reference_model_mm).abs();
+        if k == before {
+            s.model_error_at_switch_mm = e0;
+            s.tracking_error_at_switch_mm = (r.position - y).abs();
+        }
+        s.model_error_peak_mm = s.model_error_peak_mm.max(e0);
+        if k + (0.2 / DT_S) as usize >= before + after {
+            s.model_error_peak_last_200ms_mm = s.model_error_peak_last_200ms_mm.max(e0);
+        }
+        let u = out.command_v.clamp(-U_MAX_V, U_MAX_V);
+        law.applied(u, out.command_v.abs() > U_MAX_V);
+        plant.step(u, 0.0);
+    }
+    s
+}
