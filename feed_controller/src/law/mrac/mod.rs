@@ -15,9 +15,14 @@
 //!   `m² = 1 + φᵀφ + uf²`, `ε = (e0 − ρ·ξ)/m²`, `θ̇ = Γ·ε·φ` (sgn kp = +1), `ρ̇ = γ·ε·ξ`.
 //!
 //! Discretisation: every filter (reference model, regressor filters, 1/L, Wm on the regressor) is
-//! discretised exactly with a zero-order hold at the law's sample period; θ is integrated with
-//! forward Euler over that period. The u-filters are fed the *applied* command (after saturation
-//! or while another law is in charge), so they describe the plant's true input.
+//! discretised exactly with the matrix exponential at the law's sample period, for the hold its
+//! input really has: the applied command is held (zero-order hold); sampled smooth signals (r, y
+//! and the regressor) ramp linearly between samples (triangle hold). A ZOH on those would delay
+//! them by half a sample and shift the 2 Hz model by ≈ 0.3 mm, so the tracking errors would not be
+//! the 50·|1 − M(j4π)| = 3.46 mm (paper) and 50·|1 − Wm(j4π)| = 4.09 mm (rd3) any law that
+//! follows its model must show. θ is integrated with forward Euler over the sample period. The
+//! u-filters are fed the *applied* command (after saturation or while another law is in charge),
+//! so they describe the plant's true input.
 //!
 //! Robustness (the choice made here, both structures alike):
 //! - **No wind-up under saturation**: adaptation is frozen for every sample whose command
