@@ -19,7 +19,7 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rcl_interfaces.msg import ParameterEvent, ParameterType
+from rcl_interfaces.msg import Log, ParameterEvent, ParameterType
 from std_msgs.msg import Float64
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -114,9 +114,11 @@ def test_describe_shows_descriptions_and_ranges(node, client):
 
 
 def test_set_valid_and_invalid(node, client):
-    events = []
+    events, logs = [], []
     node.create_subscription(ParameterEvent, "/parameter_events", events.append, 10)
-    spin_until(node, lambda: node.count_publishers("/parameter_events") > 0, "/parameter_events publishers")
+    node.create_subscription(Log, "/rosout", logs.append, 100)
+    spin_until(node, lambda: node.count_publishers("/parameter_events") > 0 and node.count_publishers("/rosout") > 0,
+               "/parameter_events and /rosout publishers")
 
     ok = wait(node, client.set_parameters([Parameter("gain", value=3.0)]), "set").results[0]
     assert ok.successful, ok.reason
@@ -138,6 +140,11 @@ def test_set_valid_and_invalid(node, client):
         return any(e.node == "/py_demo" and any(p.name == "gain" and p.value.double_value == 3.0
                                                 for p in e.changed_parameters) for e in events)
     spin_until(node, saw_gain_change, "a /parameter_events message with gain = 3.0")
+    # the accepted change and the refusals are logged on /rosout under the node's logger name
+    spin_until(node, lambda: any(l.name == "py_demo" and "parameter gain: 2.0 -> 3.0" in l.msg for l in logs),
+               "the /rosout record of the change")
+    spin_until(node, lambda: any(l.level == Log.WARN and "refused to set rate_hz" in l.msg for l in logs),
+               "the /rosout warning of a refusal")
 
 
 def test_float64_both_ways_with_default_qos(node, client):
