@@ -511,7 +511,7 @@ mod tests {
             (rp("gain", ParameterValue::StringArray(vec![])), "got string array"),
             (rp("friction.coulomb", ParameterValue::Double(0.9)), ""),
         ] {
-            let r = c.apply_ros(&ok, &[p.clone()]);
+            let r = c.apply_ros(&ok, std::slice::from_ref(&p));
             if needle.is_empty() {
                 assert_eq!(r.unwrap_err(), Refusal::Invalid("gain * friction.coulomb must be <= 1".into()));
             } else {
