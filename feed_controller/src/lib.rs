@@ -13,8 +13,15 @@
 //! in the paper's units (millimetres, volts) so that their gains and adaptive parameters read like
 //! the paper's numbers; the supervisor converts.
 
+// `!(x > 0.0)` is deliberate throughout: it rejects NaN together with the out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod design;
 pub mod law;
 pub mod params;
 pub mod reference;
 pub mod supervisor;
+
+pub use params::{ConfigError, ControllerConfig, ControllerKind, MracStructure, PARAMS};
+pub use reference::{ReferenceError, ReferenceProfile, Stroke, Waveform};
+pub use supervisor::{ControllerOutput, Fault, Supervisor};
