@@ -133,7 +133,8 @@ fn switching_pole_placement_to_mrac_and_back_is_bumpless() {
             assert!(du(k) < 0.05);
         }
         // The offset decays: 10 time constants later it is gone, and the loop still tracks.
-        assert!(out[to].bumpless_offset_v.abs() > 0.0 || out[to + 1].bumpless_offset_v.abs() >= 0.0);
+        // At the switch the offset carries the laws' command difference (MRAC starts from θ = 0).
+        assert!(out[to].bumpless_offset_v.abs() > 1e-3, "offset {}", out[to].bumpless_offset_v);
         assert!(out[back + 600].bumpless_offset_v.abs() < 1e-3);
         let late = peak_abs(out[7_000..].iter().map(|o| o.tracking_error_m));
         assert!(late < 0.008, "{structure:?}: tracking after switching back {late} m");
