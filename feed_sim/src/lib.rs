@@ -1,1 +1,168 @@
-//! feed_sim
+//! `feed_sim`: the controller and the plant closed in one process, without DDS. It runs the very
+//! code the nodes run (`feed_controller::supervisor::Supervisor`, `feed_plant_sim::Plant`) in the
+//! order a lockstep DDS run takes: the plant's measurement at `t_k`, the controller's command for
+//! it, the plant advanced one period under that command. Deterministic: the same inputs give the same
+//! trajectory to the last bit.
+
+pub mod bag;
+pub mod setup;
+pub mod summary;
+
+use feed_controller::params::ControllerConfig;
+use feed_controller::supervisor::{ControllerOutput, Supervisor};
+use feed_plant_sim::{Plant, PlantConfig, PlantState};
+
+pub use setup::{parse_reference_yaml, ScheduledChange, SetupError, SimArgs, SimSetup, CONTROLLER_NODE, PLANT_NODE};
+pub use summary::Summary;
+
+/// Nanoseconds in one loop period: time is kept in integer nanoseconds, as header stamps are, so
+/// `feed_sim` and a lockstep DDS run see the very same time values.
+pub fn period_ns(rate_hz: f64) -> i64 {
+    (1e9 / rate_hz).round() as i64
+}
+
+/// One cycle of the closed loop.
+#[derive(Clone, Copy, Debug)]
+pub struct StepRecord {
+    /// The measurement's stamp (simulated time) [ns].
+    pub stamp_ns: i64,
+    /// The position the sensor reported [m].
+    pub measured_m: f64,
+    pub output: ControllerOutput,
+    /// The plant after the period under `output.command_v`.
+    pub plant_after: PlantState,
+}
+
+/// The loop: supervisor + plant + the schedule of parameter changes.
+pub struct ClosedLoop {
+    supervisor: Supervisor,
+    plant: Plant,
+    setup: SimSetup,
+    period_ns: i64,
+    step: u64,
+    next_change: usize,
+}
+
+impl ClosedLoop {
+    pub fn new(setup: &SimSetup) -> Result<ClosedLoop, SetupError> {
+        let controller = controller_config(&setup.controller_params)?;
+        let plant_config = plant_config(&setup.plant_params)?;
+        let mut supervisor = Supervisor::new(&controller)
+            .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?;
+        supervisor
+            .set_profile(&setup.reference)
+            .map_err(|e| SetupError::Reference(e.to_string()))?;
+        let plant = Plant::new(&plant_config).map_err(|e| SetupError::Config { node: PLANT_NODE, reason: e.to_string() })?;
+        Ok(ClosedLoop {
+            supervisor,
+            plant,
+            setup: setup.clone(),
+            period_ns: period_ns(plant_config.rate_hz),
+            step: 0,
+            next_change: 0,
+        })
+    }
+
+    pub fn supervisor(&self) -> &Supervisor {
+        &self.supervisor
+    }
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+    pub fn period_ns(&self) -> i64 {
+        self.period_ns
+    }
+    /// Cycles to cover `duration_s`.
+    pub fn steps_for(&self, duration_s: f64) -> u64 {
+        (duration_s * 1e9 / self.period_ns as f64).round() as u64
+    }
+
+    /// Applies the scheduled changes due at `time_s`, between two cycles, as the parameter service
+    /// does. Their validity was checked when the setup was built.
+    fn apply_due_changes(&mut self, time_s: f64) {
+        while let Some(change) = self.setup.changes.get(self.next_change) {
+            if change.at_s > time_s {
+                break;
+            }
+            let change = change.clone();
+            self.next_change += 1;
+            if change.node == CONTROLLER_NODE {
+                if self.setup.controller_params.set_at_runtime(&change.name, &change.value).is_ok() {
+                    if let Ok(cfg) = controller_config(&self.setup.controller_params) {
+                        let _ = self.supervisor.reconfigure(&cfg);
+                    }
+                }
+            } else if self.setup.plant_params.set_at_runtime(&change.name, &change.value).is_ok() {
+                if let Ok(cfg) = plant_config(&self.setup.plant_params) {
+                    let _ = self.plant.reconfigure(&cfg);
+                }
+            }
+        }
+    }
+
+    /// One cycle: measure at `t_k`, compute the command, advance the plant one period.
+    pub fn step(&mut self) -> StepRecord {
+        let stamp_ns = self.step as i64 * self.period_ns;
+        let time_s = stamp_seconds(stamp_ns);
+        self.apply_due_changes(time_s);
+        let measured_m = self.plant.measured_position_m();
+        let output = self.supervisor.update(time_s, self.period_ns as f64 * 1e-9, measured_m);
+        let plant_after = self.plant.step(output.command_v);
+        self.step += 1;
+        StepRecord { stamp_ns, measured_m, output, plant_after }
+    }
+}
+
+/// Seconds of a stamp, computed exactly as a node computes them from a `builtin_interfaces/Time`.
+pub fn stamp_seconds(stamp_ns: i64) -> f64 {
+    feed_msgs::builtin_interfaces::Time::from_nanos(stamp_ns).to_secs_f64()
+}
+
+fn controller_config(p: &feed_params::ParamSet) -> Result<ControllerConfig, SetupError> {
+    ControllerConfig::from_params(p).map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })
+}
+
+fn plant_config(p: &feed_params::ParamSet) -> Result<PlantConfig, SetupError> {
+    PlantConfig::from_params(p).map_err(|e| SetupError::Config { node: PLANT_NODE, reason: e.to_string() })
+}
+
+/// A finished run: the series feed_report measures and the summary.
+pub struct SimRun {
+    pub series: feed_report::Series,
+    pub summary: Summary,
+}
+
+/// Runs `setup` for its duration, calling `on_step` after every cycle (recording, progress).
+pub fn run(setup: &SimSetup, mut on_step: impl FnMut(&StepRecord)) -> Result<SimRun, SetupError> {
+    let started = std::time::Instant::now();
+    let mut sim = ClosedLoop::new(setup)?;
+    let steps = sim.steps_for(setup.duration_s);
+    let theta_len = feed_controller::params::MracStructure::from_name(setup.controller_params.str("mrac.structure"))
+        .map_or(0, |s| s.theta_len());
+    let limit_v = setup.plant_params.f64("saturation_v");
+    let mut series = feed_report::Series::with_capacity(steps as usize, theta_len, limit_v)
+        .map_err(|e| SetupError::Config { node: PLANT_NODE, reason: e.to_string() })?;
+    let mut last = None;
+    for _ in 0..steps {
+        let record = sim.step();
+        let time_s = stamp_seconds(record.stamp_ns);
+        // The series is pushed in time order with finite times: push cannot fail here.
+        let _ = series.note_controller(time_s, record.output.controller.name());
+        let _ = series.push(summary::sample_of(time_s, &record.output));
+        on_step(&record);
+        last = Some(record.output);
+    }
+    let metrics = feed_report::Metrics::compute(&series, feed_report::DEFAULT_WINDOW_S)
+        .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?;
+    let last = last.ok_or(SetupError::Duration(setup.duration_s))?;
+    let summary = Summary {
+        controller: last.controller.name().to_string(),
+        mrac_structure: last.structure.name().to_string(),
+        rate_hz: setup.plant_params.f64("rate_hz"),
+        duration_s: setup.duration_s,
+        steps,
+        metrics,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    };
+    Ok(SimRun { series, summary })
+}

@@ -1,0 +1,134 @@
+//! `feed_sim --bag DIR`: the offline run recorded with the same topics, types and stamps a lockstep
+//! DDS run has, through the same writer feed_recorder uses, so the same tools read both.
+
+use std::path::{Path, PathBuf};
+
+use feed_bag::{BagError, BagOptions, BagWriter, QosProfile, TopicId, TopicInfo};
+use feed_controller::supervisor::ControllerOutput;
+use feed_msgs::builtin_interfaces::Time;
+use feed_msgs::msg::{ControllerState, DriveCommand, ReferenceProfile};
+use feed_msgs::rosgraph_msgs::Clock;
+use feed_msgs::sensor_msgs::JointState;
+use feed_msgs::std_msgs::Header;
+use feed_msgs::RosMessage;
+
+use crate::{SimSetup, StepRecord};
+
+/// The joint name on feed/joint_states.
+pub const JOINT_NAME: &str = "feed_joint";
+
+fn topic<M: RosMessage>(name: &str) -> TopicInfo {
+    TopicInfo {
+        name: name.to_string(),
+        type_name: M::TYPE_NAME.to_string(),
+        schema_text: M::schema_text(),
+        type_hash: M::type_hash().to_string(),
+        qos: QosProfile::default(),
+    }
+}
+
+/// The message a controller publishes on feed/controller_state for one cycle.
+pub fn controller_state_msg(stamp: Time, out: &ControllerOutput, cycle: u64, adaptation_enabled: bool) -> ControllerState {
+    ControllerState {
+        header: Header { stamp, frame_id: String::new() },
+        controller: out.controller.name().to_string(),
+        mrac_structure: out.structure.name().to_string(),
+        reference: out.reference_m,
+        reference_velocity: out.reference_velocity_m_s,
+        position: out.position_m,
+        velocity_estimate: out.velocity_estimate_m_s,
+        acceleration_estimate: out.acceleration_estimate_m_s2,
+        tracking_error: out.tracking_error_m,
+        reference_model_output: out.reference_model_m,
+        model_error: out.model_error_m,
+        command: out.command_v,
+        command_unsaturated: out.command_unsaturated_v,
+        saturated: out.saturated,
+        theta: out.theta().to_vec(),
+        rho: out.rho,
+        adaptation_enabled,
+        cycle,
+        ..ControllerState::default()
+    }
+}
+
+/// Writes a feed_sim run as a bag.
+pub struct SimRecorder {
+    writer: BagWriter,
+    joint_states: TopicId,
+    command: TopicId,
+    controller_state: TopicId,
+    clock: TopicId,
+    adaptation_enabled: bool,
+    cycle: u64,
+    buffer: Vec<u8>,
+}
+
+impl SimRecorder {
+    /// Creates the bag and writes the reference profile the run follows (at t = 0).
+    pub fn create(dir: &Path, setup: &SimSetup) -> Result<SimRecorder, BagError> {
+        let mut writer = BagWriter::create(dir, BagOptions::default())?;
+        let reference_profile = writer.add_topic(topic::<ReferenceProfile>("/feed/reference_profile"))?;
+        let joint_states = writer.add_topic(topic::<JointState>("/feed/joint_states"))?;
+        let command = writer.add_topic(topic::<DriveCommand>("/feed/command"))?;
+        let controller_state = writer.add_topic(topic::<ControllerState>("/feed/controller_state"))?;
+        let clock = writer.add_topic(topic::<Clock>("/clock"))?;
+        let r = &setup.reference;
+        let profile = ReferenceProfile {
+            header: Header::default(),
+            waveform: r.waveform.name().to_string(),
+            amplitude: r.amplitude_m,
+            frequency: r.frequency_hz,
+            offset: r.offset_m,
+            phase: r.phase_rad,
+            duration: r.duration_s,
+        };
+        writer.write(reference_profile, 0, &feed_msgs::to_cdr(&profile))?;
+        Ok(SimRecorder {
+            writer,
+            joint_states,
+            command,
+            controller_state,
+            clock,
+            adaptation_enabled: setup.controller_params.bool("mrac.adaptation_enabled"),
+            cycle: 0,
+            buffer: Vec::with_capacity(512),
+        })
+    }
+
+    fn put<M: RosMessage>(&mut self, topic: TopicId, log_time_ns: u64, msg: &M) -> Result<(), BagError> {
+        self.buffer.clear();
+        feed_msgs::to_cdr_into(msg, &mut self.buffer);
+        self.writer.write(topic, log_time_ns, &self.buffer)
+    }
+
+    /// Records one cycle: the measurement, the command and the state at the measurement's stamp,
+    /// then the clock of the next period, in the order a lockstep DDS run publishes them.
+    pub fn record(&mut self, step: &StepRecord) -> Result<(), BagError> {
+        let stamp = Time::from_nanos(step.stamp_ns);
+        let t = step.stamp_ns as u64;
+        let header = Header { stamp, frame_id: String::new() };
+        let joint = JointState {
+            header: header.clone(),
+            name: vec![JOINT_NAME.to_string()],
+            position: vec![step.measured_m],
+            velocity: vec![],
+            effort: vec![],
+        };
+        self.put(self.joint_states, t, &joint)?;
+        let command = DriveCommand { header, voltage: step.output.command_v };
+        self.put(self.command, t, &command)?;
+        let state = controller_state_msg(stamp, &step.output, self.cycle, self.adaptation_enabled);
+        self.put(self.controller_state, t, &state)?;
+        let next = (step.plant_after.time_s * 1e9).round() as i64;
+        self.put(self.clock, next as u64, &Clock { clock: Time::from_nanos(next) })?;
+        self.cycle += 1;
+        Ok(())
+    }
+
+    pub fn finish(self) -> Result<PathBuf, BagError> {
+        let path = self.writer.path().to_path_buf();
+        self.writer.finish()?;
+        Ok(path)
+    }
+}

@@ -1,0 +1,218 @@
+//! What a run is made of: both nodes' parameter sets (from the same params files the nodes read,
+//! then `--set` overrides), the reference profile (the YAML a user gives `ros2 topic pub`), the
+//! duration and any scheduled parameter changes.
+
+use std::path::PathBuf;
+
+use feed_controller::reference::ReferenceProfile;
+use feed_params::{parse_params_yaml, ParamSet, Value};
+use serde::Deserialize;
+
+/// The paper's design, the base of every run (`launch_scripts/params/paper.yaml`).
+pub const PAPER_PARAMS_YAML: &str = include_str!("../../launch_scripts/params/paper.yaml");
+
+/// The two nodes a run closes the loop over, by their params-file section names.
+pub const CONTROLLER_NODE: &str = "feed_controller";
+pub const PLANT_NODE: &str = "feed_plant_sim";
+
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    #[error("{0}")]
+    ParamsFile(String),
+    #[error("--set {arg}: {reason}")]
+    Set { arg: String, reason: String },
+    #[error("--at {arg}: {reason}")]
+    At { arg: String, reason: String },
+    #[error("--reference: {0}")]
+    Reference(String),
+    #[error("--duration must be a finite number of seconds > 0, got {0}")]
+    Duration(f64),
+    #[error("invalid {node} configuration: {reason}")]
+    Config { node: &'static str, reason: String },
+}
+
+/// A parameter change `at_s` seconds into the run (`--at 10:feed_controller.controller=mrac`),
+/// applied between two cycles as the parameter service would.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScheduledChange {
+    pub at_s: f64,
+    pub node: &'static str,
+    pub name: String,
+    pub value: Value,
+}
+
+/// The inputs of one run, validated.
+#[derive(Clone, Debug)]
+pub struct SimSetup {
+    pub controller_params: ParamSet,
+    pub plant_params: ParamSet,
+    pub reference: ReferenceProfile,
+    pub duration_s: f64,
+    pub changes: Vec<ScheduledChange>,
+}
+
+/// The command line's inputs, before validation.
+#[derive(Clone, Debug, Default)]
+pub struct SimArgs {
+    pub params_files: Vec<PathBuf>,
+    pub sets: Vec<String>,
+    pub at: Vec<String>,
+    pub reference_yaml: Option<String>,
+    pub duration_s: Option<f64>,
+}
+
+/// The fields of a `feed_msgs/msg/ReferenceProfile` as `ros2 topic pub` takes them; absent fields
+/// take the message defaults (0, or "hold"), unknown fields are refused.
+#[derive(Debug, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct ReferenceYaml {
+    header: Option<serde_yaml::Value>,
+    waveform: Option<String>,
+    amplitude: f64,
+    frequency: f64,
+    offset: f64,
+    phase: f64,
+    duration: f64,
+}
+
+/// Parses the reference as `ros2 topic pub` would, e.g. `{waveform: sine, amplitude: 0.05, frequency: 2.0}`.
+pub fn parse_reference_yaml(text: &str) -> Result<ReferenceProfile, SetupError> {
+    let y: ReferenceYaml = serde_yaml::from_str(text).map_err(|e| SetupError::Reference(e.to_string()))?;
+    let _ = y.header;
+    ReferenceProfile::from_fields(
+        y.waveform.as_deref().unwrap_or("hold"),
+        y.amplitude,
+        y.frequency,
+        y.offset,
+        y.phase,
+        y.duration,
+    )
+    .map_err(|e| SetupError::Reference(e.to_string()))
+}
+
+fn node_of(name: &str) -> Option<&'static str> {
+    [CONTROLLER_NODE, PLANT_NODE].into_iter().find(|n| name == *n)
+}
+
+/// Splits `NODE.NAME=VALUE` into the node, the parameter name and its value (parsed as YAML, as
+/// `-p name:=value` is).
+fn parse_assignment(arg: &str) -> Result<(&'static str, String, Value), String> {
+    let (key, text) = arg.split_once('=').ok_or("expected NODE.NAME=VALUE")?;
+    let (node, name) = key.split_once('.').ok_or("expected NODE.NAME=VALUE")?;
+    let node = node_of(node).ok_or_else(|| format!("unknown node '{node}': use {CONTROLLER_NODE} or {PLANT_NODE}"))?;
+    let yaml: serde_yaml::Value =
+        serde_yaml::from_str(text).unwrap_or_else(|_| serde_yaml::Value::String(text.to_string()));
+    let value = feed_params::yaml_to_value(&yaml)?;
+    Ok((node, name.to_string(), value))
+}
+
+impl SimSetup {
+    /// Builds the run: paper.yaml, then each params file, then each `--set`, then validates both
+    /// configurations whole (as the nodes would at start-up) and every scheduled change in order.
+    pub fn from_args(args: &SimArgs) -> Result<SimSetup, SetupError> {
+        let mut controller_params = ParamSet::defaults(&feed_controller::params::PARAMS);
+        let mut plant_params = ParamSet::defaults(&feed_plant_sim::PARAMS);
+        let mut apply_file = |text: &str, origin: &str| -> Result<(), SetupError> {
+            for (set, node) in [(&mut controller_params, CONTROLLER_NODE), (&mut plant_params, PLANT_NODE)] {
+                let values = parse_params_yaml(text, node, "/").map_err(|e| SetupError::ParamsFile(format!("{origin}: {e}")))?;
+                for (name, value) in &values {
+                    set.set(name, value).map_err(|e| SetupError::ParamsFile(format!("{origin}: {node}: {e}")))?;
+                }
+            }
+            Ok(())
+        };
+        apply_file(PAPER_PARAMS_YAML, "paper.yaml")?;
+        for path in &args.params_files {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| SetupError::ParamsFile(format!("cannot read {}: {e}", path.display())))?;
+            apply_file(&text, &path.display().to_string())?;
+        }
+        for arg in &args.sets {
+            let (node, name, value) = parse_assignment(arg).map_err(|reason| SetupError::Set { arg: arg.clone(), reason })?;
+            let set = if node == CONTROLLER_NODE { &mut controller_params } else { &mut plant_params };
+            set.set(&name, &value).map_err(|e| SetupError::Set { arg: arg.clone(), reason: e.to_string() })?;
+        }
+        check_configs(&controller_params, &plant_params)?;
+
+        let mut changes = Vec::new();
+        for arg in &args.at {
+            let err = |reason: String| SetupError::At { arg: arg.clone(), reason };
+            let (time, assignment) = arg.split_once(':').ok_or_else(|| err("expected SECONDS:NODE.NAME=VALUE".into()))?;
+            let at_s: f64 = time.parse().map_err(|_| err(format!("'{time}' is not a time in seconds")))?;
+            if !(at_s.is_finite() && at_s >= 0.0) {
+                return Err(err(format!("time {at_s} must be ≥ 0")));
+            }
+            let (node, name, value) = parse_assignment(assignment).map_err(err)?;
+            changes.push(ScheduledChange { at_s, node, name, value });
+        }
+        changes.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        // Check the schedule now, as the parameter service would check each change then.
+        let (mut c, mut p) = (controller_params.clone(), plant_params.clone());
+        for change in &changes {
+            let set = if change.node == CONTROLLER_NODE { &mut c } else { &mut p };
+            set.set_at_runtime(&change.name, &change.value)
+                .map_err(|e| SetupError::At { arg: format!("{}:{}.{}", change.at_s, change.node, change.name), reason: e.to_string() })?;
+            check_configs(&c, &p)?;
+        }
+
+        let reference = match &args.reference_yaml {
+            Some(text) => parse_reference_yaml(text)?,
+            None => ReferenceProfile::PAPER_SINE,
+        };
+        let duration_s = args.duration_s.unwrap_or(20.0);
+        if !(duration_s.is_finite() && duration_s > 0.0) {
+            return Err(SetupError::Duration(duration_s));
+        }
+        let stroke = feed_controller::params::ControllerConfig::from_params(&controller_params)
+            .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?
+            .stroke;
+        reference.validate(&stroke).map_err(|e| SetupError::Reference(e.to_string()))?;
+        Ok(SimSetup { controller_params, plant_params, reference, duration_s, changes })
+    }
+}
+
+fn check_configs(controller: &ParamSet, plant: &ParamSet) -> Result<(), SetupError> {
+    feed_controller::params::ControllerConfig::from_params(controller)
+        .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?;
+    feed_plant_sim::PlantConfig::from_params(plant)
+        .map_err(|e| SetupError::Config { node: PLANT_NODE, reason: e.to_string() })?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_yaml_as_ros2_topic_pub_takes_it() {
+        let r = parse_reference_yaml("{waveform: sine, amplitude: 0.05, frequency: 2.0}").unwrap();
+        assert_eq!(r, ReferenceProfile::PAPER_SINE);
+        assert!(parse_reference_yaml("{waveform: square}").unwrap_err().to_string().contains("square"));
+        assert!(parse_reference_yaml("{amplitud: 1}").unwrap_err().to_string().contains("unknown field"));
+    }
+
+    #[test]
+    fn overrides_and_rejections() {
+        let args = SimArgs {
+            sets: vec!["feed_plant_sim.friction.coulomb=0".into(), "feed_controller.controller=mrac".into()],
+            ..SimArgs::default()
+        };
+        let s = SimSetup::from_args(&args).unwrap();
+        assert_eq!(s.plant_params.f64("friction.coulomb"), 0.0);
+        assert_eq!(s.controller_params.str("controller"), "mrac");
+        for bad in ["feed_plant_sim.friction.coulomb=nan", "feed_controller.controller=pid", "nobody.x=1", "feed_plant_sim.nope=1"] {
+            let args = SimArgs { sets: vec![bad.into()], ..SimArgs::default() };
+            assert!(SimSetup::from_args(&args).is_err(), "{bad} must be refused");
+        }
+        let args = SimArgs { reference_yaml: Some("{waveform: sine, amplitude: 0.5, frequency: 1}".into()), ..SimArgs::default() };
+        assert!(SimSetup::from_args(&args).unwrap_err().to_string().contains("stroke"), "out-of-stroke sine");
+    }
+
+    #[test]
+    fn scheduled_changes_are_checked_up_front() {
+        let args = SimArgs { at: vec!["10:feed_controller.controller=mrac".into()], ..SimArgs::default() };
+        assert_eq!(SimSetup::from_args(&args).unwrap().changes[0].at_s, 10.0);
+        let args = SimArgs { at: vec!["1:feed_controller.controller=nope".into()], ..SimArgs::default() };
+        assert!(SimSetup::from_args(&args).is_err());
+    }
+}

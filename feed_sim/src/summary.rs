@@ -1,0 +1,55 @@
+//! The summary of a run: INTERFACE.md's `--summary` JSON (the metrics come from feed_report, the
+//! same code `feed_report BAG` runs, so a bag of the run reproduces them exactly).
+
+use feed_controller::supervisor::ControllerOutput;
+use feed_report::{Metrics, Sample, MAX_THETA};
+use serde::Serialize;
+
+/// The `--summary` JSON. Every field but `wall_time_s` is a pure function of the inputs.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// The controller running at the end of the run.
+    pub controller: String,
+    pub mrac_structure: String,
+    pub rate_hz: f64,
+    pub duration_s: f64,
+    pub steps: u64,
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    pub wall_time_s: f64,
+}
+
+/// The sample feed_report's metrics take, from one cycle's output (the fields a
+/// `feed_msgs/msg/ControllerState` carries).
+pub fn sample_of(time_s: f64, out: &ControllerOutput) -> Sample {
+    let mut theta = [f64::NAN; MAX_THETA];
+    for (slot, value) in theta.iter_mut().zip(out.theta()) {
+        *slot = *value;
+    }
+    Sample {
+        time_s,
+        reference_m: out.reference_m,
+        position_m: out.position_m,
+        tracking_error_m: out.tracking_error_m,
+        model_error_m: out.model_error_m,
+        reference_model_m: out.reference_model_m,
+        command_v: out.command_v,
+        theta,
+    }
+}
+
+impl Summary {
+    /// The human table (mm), printed after every run.
+    pub fn table(&self) -> String {
+        format!(
+            "feed_sim: {} (mrac structure {}), {} Hz, {:.3} s, {} steps, {:.1} ms wall time\n{}",
+            self.controller,
+            self.mrac_structure,
+            self.rate_hz,
+            self.duration_s,
+            self.steps,
+            self.wall_time_s * 1e3,
+            self.metrics
+        )
+    }
+}
