@@ -93,6 +93,17 @@ pub static PARAMS: ParamTable = ParamTable {
             runtime: true,
         },
         double("command_timeout_s", 0.05, Range::Double { min: 0.0, max: 60.0 }, "s", "the node applies 0 V when no command arrived for this long; 0 = never time out", true),
+        double("duration_s", 0.0, Range::Double { min: 0.0, max: 1e9 }, "s", "the node stops cleanly after this much plant time (either mode); 0 = run until stopped", false),
+        double("lockstep_resend_s", 0.5, Range::DoubleAbove { min: 0.0, max: 60.0 }, "s", "lockstep: re-publish the current sample when its command has not come within this long", true),
+        double("spin_s", 0.0, Range::Double { min: 0.0, max: 0.01 }, "s", "realtime: busy-wait this long before each deadline instead of sleeping (less wake-up jitter, costs CPU); 0 = sleep only", false),
+        ParamSpec {
+            name: "stats_file",
+            default: Value::String(Cow::Borrowed("")),
+            range: Range::Any,
+            unit: "",
+            description: "at exit, write the run statistics (cycles, missed cycles, jitter, latency, ...) as JSON to this file; empty = none",
+            runtime: false,
+        },
     ],
 };
 

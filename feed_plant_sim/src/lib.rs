@@ -24,6 +24,9 @@ mod config;
 pub mod discretize;
 pub mod friction;
 pub mod noise;
+/// The feed_plant_sim ROS 2 node (feature `node`, on by default).
+#[cfg(feature = "node")]
+pub mod node;
 
 pub use config::{ConfigError, PlantConfig, PlantMode, PARAMS, PAPER_A0_PER_S2, PAPER_A1_PER_S, PAPER_B0_MM_PER_S3_V};
 

@@ -1,0 +1,308 @@
+//! mode=realtime: the plant steps on its own monotonic clock at rate_hz.
+//!
+//! A dedicated thread sleeps to absolute CLOCK_MONOTONIC deadlines (`t0 + k·period`, so errors do
+//! not accumulate), optionally spinning the last `spin_s`. Each period it takes the latest command
+//! from the [`CommandSlot`] (0 V once none came for `command_timeout_s`), steps the plant and
+//! publishes the measurement stamped with the node clock. The subscription task validates
+//! commands, writes the slot and measures the round trip against the [`SampleRing`]. Nothing the
+//! thread does waits on the tokio side: logging goes through a bounded channel it never blocks on.
+
+use super::slot::{monotonic_ns, sleep_until, CommandSlot, SampleRing};
+use super::stats::{Histogram, RunStats, Summary};
+use super::{check_command, config_of, joint_state, log_refusal, Endpoints, Settings, COMMAND_TOPIC};
+use crate::{Plant, PlantConfig};
+use feed_msgs::sensor_msgs::JointState;
+use feed_ros::{Logger, NodeClock, NodeShell, Publisher};
+use futures::StreamExt;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use tokio::sync::{mpsc, oneshot, watch};
+
+/// How often the loop reports its stats while running.
+const REPORT_EVERY_NS: i64 = 5_000_000_000;
+
+/// State shared by the loop thread and the tokio tasks.
+struct Shared {
+    stop: AtomicBool,
+    slot: CommandSlot,
+    ring: SampleRing,
+    pending: Mutex<Option<PlantConfig>>,
+    has_pending: AtomicBool,
+    commands: AtomicU64,
+    refused: AtomicU64,
+    latency: Mutex<Histogram>,
+}
+
+/// What the loop thread reports to the tokio side.
+#[derive(Debug)]
+enum Event {
+    TimedOut { silent_s: f64 },
+    Resumed { silent_s: f64 },
+    Reconfigured,
+    ReconfigureFailed(String),
+    PublishFailed { count: u64, reason: String },
+    Progress(LoopStats),
+}
+
+/// The loop's own counters.
+#[derive(Clone, Copy, Debug, Default)]
+struct LoopStats {
+    cycles: u64,
+    missed: u64,
+    timeouts: u64,
+    jitter: Option<Summary>,
+    plant_time_s: f64,
+}
+
+struct LoopThread {
+    plant: Plant,
+    publisher: Publisher<JointState>,
+    clock: NodeClock,
+    shared: Arc<Shared>,
+    events: mpsc::Sender<Event>,
+    period_ns: i64,
+    spin_ns: i64,
+    steps: Option<u64>,
+}
+
+impl LoopThread {
+    fn publish(&self, y: f64, publish_failures: &mut u64) -> i64 {
+        let stamp_ns = self.clock.now().to_nanos();
+        let msg = joint_state(stamp_ns, y);
+        // Record first: a fast answer may arrive before publish returns.
+        self.shared.ring.push(stamp_ns, monotonic_ns());
+        if let Err(e) = self.publisher.publish(msg) {
+            *publish_failures += 1;
+            if publish_failures.is_power_of_two() {
+                let _ = self.events.try_send(Event::PublishFailed { count: *publish_failures, reason: e.to_string() });
+            }
+        }
+        stamp_ns
+    }
+
+    fn run(mut self) -> (LoopStats, Histogram) {
+        let mut jitter = Histogram::new();
+        let mut stats = LoopStats::default();
+        let mut publish_failures = 0u64;
+        let mut timeout_ns = secs_to_ns(self.plant.config().command_timeout_s);
+        let t0 = monotonic_ns();
+        let mut last_stamp = self.publish(self.plant.measured_position_m(), &mut publish_failures);
+        let mut last_seq = 0u64;
+        let mut last_command_ns = t0; // silence is measured from the start
+        let mut flowing = false; // commands arrive and have not timed out
+        let mut timed_out = false;
+        let mut next_report = t0 + REPORT_EVERY_NS;
+        let mut k: i64 = 0;
+        loop {
+            if self.steps.is_some_and(|n| stats.cycles >= n) || self.shared.stop.load(Ordering::Acquire) {
+                break;
+            }
+            k += 1;
+            let deadline = t0 + k * self.period_ns;
+            let woke = sleep_until(deadline, self.spin_ns);
+            jitter.record(woke - deadline);
+
+            if self.shared.has_pending.swap(false, Ordering::AcqRel) {
+                let pending = self.shared.pending.lock().map(|mut p| p.take()).unwrap_or(None);
+                if let Some(cfg) = pending {
+                    let event = match self.plant.reconfigure(&cfg) {
+                        Ok(()) => {
+                            timeout_ns = secs_to_ns(cfg.command_timeout_s);
+                            Event::Reconfigured
+                        }
+                        Err(e) => Event::ReconfigureFailed(e.to_string()),
+                    };
+                    let _ = self.events.try_send(event);
+                }
+            }
+
+            let command = self.shared.slot.read();
+            if let Some(c) = command {
+                if c.seq != last_seq {
+                    last_seq = c.seq;
+                    if timed_out {
+                        timed_out = false;
+                        let silent_s = (c.received_ns - last_command_ns) as f64 * 1e-9;
+                        let _ = self.events.try_send(Event::Resumed { silent_s });
+                    }
+                    last_command_ns = c.received_ns;
+                    flowing = true;
+                }
+                // The command answering the previous sample should be here by now.
+                if flowing && c.stamp_ns != last_stamp {
+                    stats.missed += 1;
+                }
+            }
+            let silent_ns = woke - last_command_ns;
+            if timeout_ns > 0 && silent_ns > timeout_ns && !timed_out {
+                timed_out = true;
+                flowing = false;
+                stats.timeouts += 1;
+                let _ = self.events.try_send(Event::TimedOut { silent_s: silent_ns as f64 * 1e-9 });
+            }
+            let u = match command {
+                Some(c) if !timed_out => c.voltage_v,
+                _ => 0.0,
+            };
+            let state = self.plant.step(u);
+            stats.cycles += 1;
+            stats.plant_time_s = state.time_s;
+            last_stamp = self.publish(self.plant.measured_position_m(), &mut publish_failures);
+
+            if woke >= next_report {
+                next_report += REPORT_EVERY_NS;
+                stats.jitter = jitter.summary();
+                let _ = self.events.try_send(Event::Progress(stats));
+            }
+        }
+        stats.jitter = jitter.summary();
+        (stats, jitter)
+    }
+}
+
+fn secs_to_ns(s: f64) -> i64 {
+    (s * 1e9).round() as i64
+}
+
+/// Validates each command and hands it to the loop; measures the round trip.
+async fn receive(endpoints_command: feed_ros::Subscription<feed_msgs::msg::DriveCommand>, shared: Arc<Shared>, log: Logger) {
+    let stream = endpoints_command.async_stream();
+    futures::pin_mut!(stream);
+    while let Some(msg) = stream.next().await {
+        let received_ns = monotonic_ns();
+        match msg {
+            Ok((cmd, _)) => match check_command(&cmd) {
+                Ok((stamp_ns, voltage_v)) => {
+                    shared.slot.write(stamp_ns, voltage_v, received_ns);
+                    shared.commands.fetch_add(1, Ordering::Relaxed);
+                    if let Some(sent_ns) = shared.ring.published_at(stamp_ns) {
+                        if let Ok(mut h) = shared.latency.lock() {
+                            h.record(received_ns - sent_ns);
+                        }
+                    }
+                }
+                Err(e) => {
+                    let n = shared.refused.fetch_add(1, Ordering::Relaxed) + 1;
+                    log_refusal(&log, n, &e.to_string());
+                }
+            },
+            Err(e) => {
+                let n = shared.refused.fetch_add(1, Ordering::Relaxed) + 1;
+                log_refusal(&log, n, &format!("cannot decode: {e}"));
+            }
+        }
+    }
+}
+
+fn run_stats(rate_hz: f64, loop_stats: &LoopStats, shared: &Shared, wall_s: f64) -> RunStats {
+    RunStats {
+        mode: "realtime",
+        rate_hz,
+        cycles: loop_stats.cycles,
+        missed_cycles: loop_stats.missed,
+        jitter_s: loop_stats.jitter,
+        latency_s: shared.latency.lock().ok().and_then(|h| h.summary()),
+        steps_per_s: if wall_s > 0.0 { loop_stats.cycles as f64 / wall_s } else { 0.0 },
+        commands_received: shared.commands.load(Ordering::Relaxed),
+        command_timeouts: loop_stats.timeouts,
+        refused_commands: shared.refused.load(Ordering::Relaxed),
+        resends: 0,
+        plant_time_s: loop_stats.plant_time_s,
+        wall_time_s: wall_s,
+    }
+}
+
+/// Runs until `duration_s` of plant time has passed or `stop` turns true.
+pub async fn run(
+    shell: &NodeShell,
+    endpoints: Endpoints,
+    plant: Plant,
+    settings: &Settings,
+    mut stop: watch::Receiver<bool>,
+) -> Result<RunStats, String> {
+    let log = shell.logger();
+    let rate_hz = plant.config().rate_hz;
+    let period_ns = super::period_ns(rate_hz);
+    let shared = Arc::new(Shared {
+        stop: AtomicBool::new(false),
+        slot: CommandSlot::new(),
+        ring: SampleRing::new(),
+        pending: Mutex::new(None),
+        has_pending: AtomicBool::new(false),
+        commands: AtomicU64::new(0),
+        refused: AtomicU64::new(0),
+        latency: Mutex::new(Histogram::new()),
+    });
+    let receiver = tokio::spawn(receive(endpoints.command, Arc::clone(&shared), log.clone()));
+    let (events_tx, mut events) = mpsc::channel::<Event>(64);
+    let (done_tx, mut done) = oneshot::channel();
+    let timeout_s = plant.config().command_timeout_s;
+    let lp = LoopThread {
+        plant,
+        publisher: endpoints.joint_states,
+        clock: shell.clock(),
+        shared: Arc::clone(&shared),
+        events: events_tx,
+        period_ns,
+        spin_ns: secs_to_ns(settings.spin_s),
+        steps: settings.steps(period_ns),
+    };
+    let thread = std::thread::Builder::new()
+        .name("feed_plant_loop".into())
+        .spawn(move || {
+            let _ = done_tx.send(lp.run());
+        })
+        .map_err(|e| format!("cannot start the loop thread: {e}"))?;
+    log.info(&format!(
+        "realtime: stepping at {rate_hz} Hz on {} -> {}; command timeout {timeout_s} s{}",
+        shell.resolve(COMMAND_TOPIC).unwrap_or_default(),
+        shell.resolve(super::JOINT_STATES_TOPIC).unwrap_or_default(),
+        match settings.steps(period_ns) {
+            Some(n) => format!("; stopping after {n} steps ({} s)", settings.duration_s),
+            None => String::new(),
+        }
+    ));
+    let started = std::time::Instant::now();
+    let mut updates = shell.param_updates();
+    let mut stopping = false;
+    let (loop_stats, _jitter) = loop {
+        tokio::select! {
+            r = &mut done => match r {
+                Ok(out) => break out,
+                Err(_) => return Err("the loop thread ended without a result (panicked?)".into()),
+            },
+            Some(ev) = events.recv() => match ev {
+                Event::TimedOut { silent_s } => log.warn(&format!(
+                    "no command on {COMMAND_TOPIC} for {silent_s:.3} s (> command_timeout_s = {} s): applying 0 V",
+                    shell.params().f64("command_timeout_s"))),
+                Event::Resumed { silent_s } => log.info(&format!("commands on {COMMAND_TOPIC} resumed after {silent_s:.3} s")),
+                Event::Reconfigured => log.debug("new parameters applied to the plant"),
+                Event::ReconfigureFailed(e) => log.error(&format!("plant reconfiguration failed, plant unchanged: {e}")),
+                Event::PublishFailed { count, reason } => log.warn(&format!("cannot publish joint_states ({count} failures): {reason}")),
+                Event::Progress(s) => log.info(&run_stats(rate_hz, &s, &shared, started.elapsed().as_secs_f64()).log_line()),
+            },
+            Ok(()) = updates.changed(), if !stopping => {
+                let p = updates.borrow_and_update().clone();
+                match config_of(&p) {
+                    Ok(cfg) => {
+                        if let Ok(mut slot) = shared.pending.lock() {
+                            *slot = Some(cfg);
+                            shared.has_pending.store(true, Ordering::Release);
+                        }
+                    }
+                    Err(e) => log.error(&format!("accepted parameters do not build a plant (ignored): {e}")),
+                }
+            },
+            Ok(()) = stop.changed(), if !stopping => {
+                if *stop.borrow() {
+                    stopping = true;
+                    shared.stop.store(true, Ordering::Release);
+                }
+            },
+        }
+    };
+    let wall_s = started.elapsed().as_secs_f64();
+    let _ = thread.join();
+    receiver.abort();
+    Ok(run_stats(rate_hz, &loop_stats, &shared, wall_s))
+}
