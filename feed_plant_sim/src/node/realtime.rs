@@ -88,7 +88,7 @@ impl LoopThread {
         let t0 = monotonic_ns();
         let mut last_stamp = self.publish(self.plant.measured_position_m(), &mut publish_failures);
         let mut last_seq = 0u64;
-        let mut last_command_ns = t0; // silence is measured from the start
+        let mut last_command_ns = t0;
         let mut flowing = false; // commands arrive and have not timed out
         let mut timed_out = false;
         let mut next_report = t0 + REPORT_EVERY_NS;
@@ -134,7 +134,8 @@ impl LoopThread {
                 }
             }
             let silent_ns = woke - last_command_ns;
-            if timeout_ns > 0 && silent_ns > timeout_ns && !timed_out {
+            // Armed by the first command: before it the plant holds 0 V anyway.
+            if timeout_ns > 0 && last_seq > 0 && silent_ns > timeout_ns && !timed_out {
                 timed_out = true;
                 flowing = false;
                 stats.timeouts += 1;
@@ -254,7 +255,7 @@ pub async fn run(
         })
         .map_err(|e| format!("cannot start the loop thread: {e}"))?;
     log.info(&format!(
-        "realtime: stepping at {rate_hz} Hz on {} -> {}; command timeout {timeout_s} s{}",
+        "realtime: stepping at {rate_hz} Hz on {} -> {}; 0 V until the first command, command timeout {timeout_s} s{}",
         shell.resolve(COMMAND_TOPIC).unwrap_or_default(),
         shell.resolve(super::JOINT_STATES_TOPIC).unwrap_or_default(),
         match settings.steps(period_ns) {
