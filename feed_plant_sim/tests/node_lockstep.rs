@@ -28,15 +28,22 @@ fn law(y: f64) -> f64 {
     KP_V_PER_M * (REFERENCE_M - y)
 }
 
-/// The same loop without DDS: y = measured; u = law(y); plant.step(u).
-fn direct_trajectory(overrides: &[(&str, Value)]) -> Vec<f64> {
+/// The same loop without DDS: y = measured; u = law(y); plant.step(u); `change` is applied
+/// (as `set_at_runtime` + `reconfigure`) before step `at`.
+fn direct_trajectory(overrides: &[(&str, Value)], change: Option<(i64, &str, Value)>) -> Vec<f64> {
     let mut p = ParamSet::defaults(&PARAMS);
     for (name, v) in overrides {
         p.set(name, v).unwrap();
     }
     let mut plant = Plant::new(&PlantConfig::from_params(&p).unwrap()).unwrap();
     let mut ys = Vec::new();
-    for _ in 0..STEPS {
+    for k in 0..STEPS {
+        if let Some((at, name, v)) = &change {
+            if k == *at {
+                p.set_at_runtime(name, v).unwrap();
+                plant.reconfigure(&PlantConfig::from_params(&p).unwrap()).unwrap();
+            }
+        }
         let y = plant.measured_position_m();
         ys.push(y);
         plant.step(law(y));
@@ -61,14 +68,18 @@ async fn lockstep_matches_the_direct_loop_bit_for_bit() {
     let mut answers: HashMap<i64, f64> = HashMap::new();
     let mut deliveries: HashMap<i64, u32> = HashMap::new();
     let mut clocks: Vec<i64> = Vec::new();
+    // Samples that came before their /clock: a sim-time controller answers a sample only once its
+    // clock shows the sample's time (the node publishes /clock t_k before sample k).
+    let mut early: Vec<(i64, f64)> = Vec::new();
     let samples = peer.joint_states.async_stream();
     let clock_stream = peer.clock.async_stream();
     futures::pin_mut!(samples, clock_stream);
     let deadline = tokio::time::Instant::now() + Duration::from_secs(60);
-    while !positions.contains_key(&STEPS) {
+    while !answers.contains_key(&STEPS) {
         tokio::select! {
             _ = tokio::time::sleep_until(deadline) => panic!(
-                "no final sample within 60 s ({} samples); stderr:\n{}", positions.len(), plant.stderr_text()),
+                "final sample not answered within 60 s ({} samples, clocks up to {:?}); stderr:\n{}",
+                positions.len(), clocks.last(), plant.stderr_text()),
             Some(c) = clock_stream.next() => clocks.push(c.unwrap().0.clock.to_nanos()),
             Some(s) = samples.next() => {
                 let (js, _) = s.unwrap();
@@ -88,24 +99,29 @@ async fn lockstep_matches_the_direct_loop_bit_for_bit() {
                 if k == SILENT_AT && deliveries[&k] == 1 {
                     continue;
                 }
-                if k == DECOYS_AT && !answers.contains_key(&k) {
-                    peer.send(Time::from_nanos(t + 1), 9.0); // wrong stamp: must be ignored
-                    peer.send(Time::from_nanos(t), f64::NAN); // refused
-                }
-                let u = *answers.entry(k).or_insert_with(|| law(y));
-                peer.send(js.header.stamp, u);
+                early.push((k, y));
             }
+        }
+        let now = clocks.last().copied().unwrap_or(-1);
+        for (k, y) in std::mem::take(&mut early) {
+            let t = k * PERIOD_NS;
+            if t > now {
+                early.push((k, y));
+                continue;
+            }
+            if k == DECOYS_AT && !answers.contains_key(&k) {
+                peer.send(Time::from_nanos(t + 1), 9.0); // wrong stamp: must be ignored
+                peer.send(Time::from_nanos(t), f64::NAN); // refused
+            }
+            let u = *answers.entry(k).or_insert_with(|| law(y));
+            peer.send(Time::from_nanos(t), u);
         }
     }
     let status = plant.wait_exit(Duration::from_secs(20)).await;
     assert_eq!(status.code(), Some(0), "stderr:\n{}", plant.stderr_text());
-    // Drain the /clock messages still queued.
-    while let Ok(Some(c)) = tokio::time::timeout(Duration::from_millis(200), clock_stream.next()).await {
-        clocks.push(c.unwrap().0.clock.to_nanos());
-    }
 
     // The trajectory, bit-identical (noise seeded, quantised) to the direct loop.
-    let direct = direct_trajectory(&[("noise_stddev_m", Value::Double(2e-6))]);
+    let direct = direct_trajectory(&[("noise_stddev_m", Value::Double(2e-6))], None);
     assert_eq!(positions.len() as i64, STEPS + 1);
     for (k, want) in direct.iter().enumerate() {
         let got = positions[&(k as i64)];
@@ -123,6 +139,7 @@ async fn lockstep_matches_the_direct_loop_bit_for_bit() {
 
     assert!(deliveries[&SILENT_AT] >= 2, "the unanswered sample was not re-published");
     let stats = read_stats(&stats_file);
+    eprintln!("node stats: {stats}");
     assert_eq!(stats["mode"], "lockstep");
     assert_eq!(stats["cycles"], STEPS);
     assert_eq!(stats["commands_received"], STEPS, "{stats}");
@@ -149,4 +166,94 @@ async fn lockstep_waits_for_peers_and_stops_on_sigint() {
     assert_eq!(status.code(), Some(0), "stderr:\n{}", plant.stderr_text());
     let stats = read_stats(&stats_file);
     assert_eq!(stats["cycles"], 0, "no step without a controller: {stats}");
+}
+
+/// A client of the node's rcl_interfaces/SetParameters service.
+struct SetClient {
+    node: ros2_client::Node,
+    client: ros2_client::Client<rcl::SetParametersRequest, rcl::SetParametersResponse>,
+}
+
+use ros2_client::parameters::raw;
+use ros2_client::rcl_interfaces as rcl;
+
+impl SetClient {
+    fn new(domain: u16) -> SetClient {
+        use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions, ServiceMapping, ServiceTypeName};
+        let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
+        let mut node = ctx.new_node(NodeName::new("/", "param_client").unwrap(), NodeOptions::new()).unwrap();
+        tokio::spawn(node.spinner().unwrap().spin());
+        let qos = feed_ros::qos::reliable();
+        let client = node
+            .create_client(
+                ServiceMapping::Enhanced,
+                &Name::new("/feed_plant_sim", "set_parameters").unwrap(),
+                &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+                qos.clone(),
+                qos,
+            )
+            .unwrap();
+        SetClient { node, client }
+    }
+
+    async fn set(&self, name: &str, value: f64) -> raw::SetParametersResult {
+        let req = rcl::SetParametersRequest {
+            parameter: vec![raw::Parameter { name: name.into(), value: ros2_client::ParameterValue::Double(value).into() }],
+        };
+        let call = self.client.async_call_service(req);
+        let r = tokio::time::timeout(Duration::from_secs(20), call).await.expect("set_parameters: no answer");
+        r.unwrap().results.remove(0)
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn runtime_changes_apply_between_two_periods_and_refusals_change_nothing() {
+    const DOMAIN_PARAMS: u16 = 66;
+    /// The controller changes gain_scale while holding the answer to this sample.
+    const CHANGE_AT: i64 = 20; // while the axis moves
+    let dir = scratch("lockstep_params");
+    let peer = Peer::new(DOMAIN_PARAMS);
+    let params = SetClient::new(DOMAIN_PARAMS);
+    let mut plant = PlantProcess::start(DOMAIN_PARAMS, &dir, &["mode:=lockstep", "duration_s:=0.3"]);
+    tokio::time::timeout(Duration::from_secs(30), params.client.wait_for_service(&params.node))
+        .await
+        .expect("set_parameters service did not appear");
+
+    let mut positions: HashMap<i64, f64> = HashMap::new();
+    let mut answers: HashMap<i64, f64> = HashMap::new();
+    let samples = peer.joint_states.async_stream();
+    futures::pin_mut!(samples);
+    while !positions.contains_key(&STEPS) {
+        let s = tokio::time::timeout(Duration::from_secs(30), samples.next()).await;
+        let Ok(Some(Ok((js, _)))) = s else { panic!("no sample; stderr:\n{}", plant.stderr_text()) };
+        let k = js.header.stamp.to_nanos() / PERIOD_NS;
+        positions.insert(k, js.position[0]);
+        if k == CHANGE_AT && !answers.contains_key(&k) {
+            let refused = params.set("friction.coulomb", -1.0).await;
+            assert!(!refused.successful);
+            assert!(refused.reason.contains("friction.coulomb") && refused.reason.contains("out of range"), "{}", refused.reason);
+            let refused = params.set("gain_scale", f64::NAN).await;
+            assert!(!refused.successful && refused.reason.contains("finite"), "{}", refused.reason);
+            let accepted = params.set("gain_scale", 2.0).await;
+            assert!(accepted.successful, "{}", accepted.reason);
+        }
+        let u = *answers.entry(k).or_insert_with(|| law(js.position[0]));
+        peer.send(js.header.stamp, u);
+    }
+    let status = plant.wait_exit(Duration::from_secs(20)).await;
+    assert_eq!(status.code(), Some(0), "stderr:\n{}", plant.stderr_text());
+
+    // The answer to CHANGE_AT was sent after the change was accepted: the node steps CHANGE_AT with
+    // the old plant and everything after with the new one.
+    let direct = direct_trajectory(&[], Some((CHANGE_AT + 1, "gain_scale", Value::Double(2.0))));
+    let unchanged = direct_trajectory(&[], None);
+    for (k, want) in direct.iter().enumerate() {
+        assert_eq!(positions[&(k as i64)].to_bits(), want.to_bits(), "sample {k}: DDS {} vs direct {want}", positions[&(k as i64)]);
+    }
+    // The change must matter, and its timing too, for this test to mean anything.
+    assert_ne!(direct, unchanged);
+    for other in [CHANGE_AT, CHANGE_AT + 2] {
+        assert_ne!(direct, direct_trajectory(&[], Some((other, "gain_scale", Value::Double(2.0)))), "{other}");
+    }
+    assert!(plant.stderr_text().contains("gain_scale: 1.0 -> 2.0"), "{}", plant.stderr_text());
 }

@@ -63,6 +63,7 @@ async fn realtime_publishes_at_rate_hz_and_closes_the_loop() {
 
     let stats = read_stats(&stats_file);
     assert_eq!(stats["mode"], "realtime");
+    eprintln!("node stats: {stats}");
     assert_eq!(stats["cycles"], 600, "{stats}");
     let commands = stats["commands_received"].as_u64().unwrap();
     assert!(commands > 400, "{stats}");
