@@ -12,6 +12,9 @@ mod error;
 pub mod metadata;
 mod qos;
 mod reader;
+/// The `feed_recorder` node (feature `node`).
+#[cfg(feature = "node")]
+pub mod recorder;
 mod repair;
 mod scan;
 mod typed;

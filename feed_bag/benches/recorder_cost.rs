@@ -1,0 +1,211 @@
+//! What feed_recorder costs.
+//!
+//! 1. Writer path, no DDS: the recorder's own receive-side capture (`RawCdr` from a CDR
+//!    payload) → channel → writer thread (`recorder::spawn_writer`) → zstd bag, as fast as it
+//!    goes, on the 3 loop topics with real messages. Prints messages/s.
+//! 2. The feed_recorder binary recording a 1 kHz loop of 3 topics published from this process
+//!    (ROS_DOMAIN_ID 86): its CPU time from /proc/<pid>/stat before/after the measured window,
+//!    and getrusage(RUSAGE_CHILDREN) for its whole life. Prints % of one core.
+//!
+//! Run: cargo bench -p feed_bag --bench recorder_cost [-- MESSAGES [SECONDS]]
+//! (defaults 1,000,000 messages and a 10 s window).
+use byteorder::LittleEndian;
+use feed_bag::recorder::{spawn_writer, topic_info, Item, RawCdr};
+use feed_bag::{BagOptions, BagReader, BagWriter};
+use feed_msgs::builtin_interfaces::Time;
+use feed_msgs::msg::{ControllerState, DriveCommand};
+use feed_msgs::sensor_msgs::JointState;
+use feed_msgs::std_msgs::Header;
+use feed_msgs::RosMessage;
+use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions};
+use std::io::BufRead;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn header(k: u64) -> Header {
+    Header { stamp: Time::from_nanos(1_700_000_000_000_000_000 + k as i64 * 1_000_000), frame_id: "feed".into() }
+}
+fn js(k: u64) -> JointState {
+    JointState { header: header(k), name: vec!["feed_joint".into()], position: vec![(k as f64 * 1e-3).sin() * 0.05], ..Default::default() }
+}
+fn cmd(k: u64) -> DriveCommand {
+    DriveCommand { header: header(k), voltage: (k as f64 * 1e-3).cos() }
+}
+fn cs(k: u64) -> ControllerState {
+    ControllerState {
+        header: header(k),
+        controller: "mrac".into(),
+        mrac_structure: "relative_degree_3".into(),
+        reference: (k as f64 * 1e-3).sin() * 0.05,
+        position: (k as f64 * 1e-3).sin() * 0.0499,
+        theta: vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
+        cycle: k,
+        ..Default::default()
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("feed_recorder-bench-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn cpu_seconds_of(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("/proc/<pid>/stat");
+    // Fields after the parenthesised command name: state is field 3; utime 14, stime 15.
+    let rest = &stat[stat.rfind(')').unwrap() + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f[11].parse::<f64>().unwrap() + f[12].parse::<f64>().unwrap();
+    ticks / unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64
+}
+
+fn rusage(who: libc::c_int) -> f64 {
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    assert_eq!(unsafe { libc::getrusage(who, &mut u) }, 0);
+    let t = |tv: libc::timeval| tv.tv_sec as f64 + tv.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
+}
+
+fn writer_path(n: u64) {
+    let dir = tmp("writer");
+    let mut w = BagWriter::create(&dir, BagOptions::default()).expect("create bag");
+    let names = ["/feed/joint_states", "/feed/command", "/feed/controller_state"];
+    let types = [JointState::TYPE_NAME, DriveCommand::TYPE_NAME, ControllerState::TYPE_NAME];
+    let ids: Vec<_> = (0..3).map(|i| w.add_topic(topic_info(names[i], types[i]).unwrap()).unwrap()).collect();
+    // Payloads as DDS hands them over (no encapsulation header), 1000 distinct per topic.
+    let payloads: Vec<Vec<Vec<u8>>> = (0..3)
+        .map(|i| {
+            (0..1000u64)
+                .map(|k| {
+                    let cdr = match i {
+                        0 => feed_msgs::to_cdr(&js(k)),
+                        1 => feed_msgs::to_cdr(&cmd(k)),
+                        _ => feed_msgs::to_cdr(&cs(k)),
+                    };
+                    cdr[4..].to_vec()
+                })
+                .collect()
+        })
+        .collect();
+    let bytes: usize = payloads.iter().map(|p| p[0].len() + 4).sum();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let cpu0 = rusage(libc::RUSAGE_SELF);
+    let start = Instant::now();
+    let writer = spawn_writer(w, rx, Duration::from_secs(1));
+    let t0 = 1_700_000_000_000_000_000u64;
+    for k in 0..n {
+        let topic = (k % 3) as usize;
+        let payload = &payloads[topic][((k / 3) % 1000) as usize];
+        let (raw, _) = cdr_encoding::from_bytes::<RawCdr, LittleEndian>(payload).expect("capture");
+        tx.send(Item { topic: ids[topic], log_time_ns: t0 + k * 333_333, data: raw.0 }).expect("writer alive");
+    }
+    drop(tx);
+    let meta = writer.join().expect("writer thread").expect("bag finished");
+    let secs = start.elapsed().as_secs_f64();
+    let cpu = rusage(libc::RUSAGE_SELF) - cpu0;
+    let size: u64 = meta.files.iter().map(|f| std::fs::metadata(dir.join(&f.path)).unwrap().len()).sum();
+    println!(
+        "writer path: {n} messages ({} B per 3-topic cycle) in {secs:.3} s wall, {cpu:.3} s CPU (capture + channel + writer thread): \
+         {:.0} msg/s, {:.0} msg per CPU-second; bag {:.1} MB",
+        bytes,
+        n as f64 / secs,
+        n as f64 / cpu,
+        size as f64 / 1e6
+    );
+    assert_eq!(BagReader::open(&dir).unwrap().message_count(), n, "messages read back");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+async fn node_cpu(seconds: u64) {
+    let domain = 86u16;
+    let dir = tmp("node");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_feed_recorder"))
+        .args(["--ros-args", "-p", &format!("output:={}", dir.display())])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start feed_recorder");
+    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+    let first = lines.next().expect("a line").expect("stdout");
+    assert!(first.starts_with("recording "), "{first}");
+
+    let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
+    let mut node = ctx.new_node(NodeName::new("/", "recorder_bench_pub").unwrap(), NodeOptions::new().enable_rosout(false)).unwrap();
+    let spinner = node.spinner().unwrap();
+    tokio::spawn(async move {
+        let _ = spinner.spin().await;
+    });
+    let qos = feed_ros::qos::reliable_depth(1000);
+    let topic = |node: &mut ros2_client::Node, name: &str, ty: &str| {
+        let (pkg, t) = ty.split_once("/msg/").unwrap();
+        node.create_topic(&Name::parse(name).unwrap(), MessageTypeName::new(pkg, t), &qos).unwrap()
+    };
+    let t1 = topic(&mut node, "/feed/joint_states", JointState::TYPE_NAME);
+    let t2 = topic(&mut node, "/feed/command", DriveCommand::TYPE_NAME);
+    let t3 = topic(&mut node, "/feed/controller_state", ControllerState::TYPE_NAME);
+    let p1 = node.create_publisher::<JointState>(&t1, Some(qos.clone())).unwrap();
+    let p2 = node.create_publisher::<DriveCommand>(&t2, Some(qos.clone())).unwrap();
+    let p3 = node.create_publisher::<ControllerState>(&t3, Some(qos.clone())).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while [p1.get_subscription_count(&node), p2.get_subscription_count(&node), p3.get_subscription_count(&node)].contains(&0) {
+        assert!(Instant::now() < deadline, "recorder did not match the publishers");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+
+    let mut tick = tokio::time::interval(Duration::from_millis(1));
+    let warmup = 1000u64;
+    let total = warmup + 1000 * seconds;
+    let (mut before, mut self_before, mut wall) = (0.0, 0.0, Instant::now());
+    let mut failed = 0u64;
+    for k in 0..total {
+        tick.tick().await;
+        if k == warmup {
+            before = cpu_seconds_of(child.id());
+            self_before = rusage(libc::RUSAGE_SELF);
+            wall = Instant::now();
+        }
+        failed += p1.publish(js(k)).is_err() as u64;
+        failed += p2.publish(cmd(k)).is_err() as u64;
+        failed += p3.publish(cs(k)).is_err() as u64;
+    }
+    let after = cpu_seconds_of(child.id());
+    let self_after = rusage(libc::RUSAGE_SELF);
+    let wall = wall.elapsed().as_secs_f64();
+
+    // Let the recorder finish and check it recorded what was sent.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let n = BagReader::open(&dir)
+            .map(|r| ["/feed/joint_states", "/feed/command", "/feed/controller_state"]
+                .map(|t| r.topics().iter().find(|x| x.name == t).map_or(0, |x| x.message_count)))
+            .unwrap_or([0; 3]);
+        if n.iter().sum::<u64>() + failed == 3 * total {
+            break;
+        }
+        assert!(Instant::now() < deadline, "recorded {n:?} of {total} per topic ({failed} publishes failed)");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    let status = child.wait().unwrap();
+    assert!(status.success(), "recorder exit {status:?}");
+    let lifetime = rusage(libc::RUSAGE_CHILDREN);
+    let share = (after - before) / wall * 100.0;
+    println!(
+        "feed_recorder at 1 kHz x 3 topics: {:.3} s CPU in {wall:.2} s = {share:.2} % of one core \
+         (whole life incl. start-up and finish: {lifetime:.2} s CPU); publisher process {:.1} %; {failed} publishes failed",
+        after - before,
+        (self_after - self_before) / wall * 100.0
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1).filter_map(|a| a.parse::<u64>().ok());
+    let n = args.next().unwrap_or(1_000_000);
+    let seconds = args.next().unwrap_or(10);
+    writer_path(n);
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
+    rt.block_on(node_cpu(seconds));
+}
