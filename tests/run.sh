@@ -24,7 +24,7 @@ source build/env.sh
 
 step "Python tests (real rclpy peer, bag readers)"
 set +e
-"$root/.venv/bin/python" -m pytest -q tests/rclpy tests/bag
+"$root/.venv/bin/python" -m pytest -q tests/rclpy tests/bag tests/launch
 py_status=$?
 set -e
 
