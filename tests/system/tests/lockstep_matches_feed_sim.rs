@@ -1,0 +1,96 @@
+//! feed_plant_sim (lockstep) + feed_controller over DDS reproduce feed_sim's library run of the same
+//! setup: every cycle's measured position equal within 1e-9 m (and the command within 1e-9 V).
+//! Domain 10.
+
+use feed_msgs::msg::ControllerState;
+use feed_system_tests::peer::Peer;
+use feed_system_tests::readme::CONTROLLER_STATE;
+use feed_system_tests::{rig, scratch_dir};
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+const DOMAIN: u16 = 10;
+const DURATION_S: f64 = 2.0;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn lockstep_matches_feed_sim() {
+    let dir = scratch_dir("lockstep_matches_feed_sim");
+    let mut peer = Peer::new(DOMAIN, "lockstep_recorder");
+    let mut controller = rig::controller(DOMAIN, &dir, rig::PAPER_SINE_PARAMS);
+    // Reliable, deep history: 2 s at 1 kHz is 2001 states; the writer is reliable too.
+    let states = peer
+        .record::<ControllerState>(&CONTROLLER_STATE.absolute(), &feed_ros::qos::reliable_depth(10_000), 1)
+        .await
+        .unwrap_or_else(|e| panic!("{e}\n{}", controller.log_tail(30)));
+    let stats_path = dir.join("plant_stats.json");
+    let duration = DURATION_S.to_string();
+    let stats_arg = stats_path.display().to_string();
+    let mut plant = rig::plant(
+        DOMAIN,
+        &dir,
+        &[("mode", "lockstep"), ("duration_s", &duration), ("stats_file", &stats_arg)],
+    );
+    let status = plant.wait_exit(Duration::from_secs(120)).unwrap_or_else(|e| panic!("{e}\n{}", controller.log_tail(30)));
+    assert!(status.success(), "feed_plant_sim exited with {status}\n{}", plant.log_tail(30));
+    controller.assert_running();
+
+    let sim_setup = rig::feed_sim_setup(&[], rig::PAPER_SINE_YAML, DURATION_S);
+    let mut expected = Vec::new();
+    let sim = feed_sim::run(&sim_setup, |r| expected.push(*r)).expect("feed_sim run");
+    let steps = expected.len();
+    assert_eq!(steps as u64, sim.summary.steps);
+    let period_ns = feed_sim::period_ns(1000.0);
+
+    // Every state the controller published for samples 0..steps (the plant also sends the final sample).
+    states
+        .wait_until("a controller state for every sample", Duration::from_secs(10), |v| {
+            v.iter().filter(|(s, _)| s.header.stamp.to_nanos() < steps as i64 * period_ns).count() >= steps
+        })
+        .await
+        .unwrap_or_else(|e| panic!("{e}\n{}\n{}", controller.log_tail(30), plant.log_tail(30)));
+    let mut by_stamp: BTreeMap<i64, ControllerState> = BTreeMap::new();
+    for s in states.messages() {
+        let t = s.header.stamp.to_nanos();
+        if let Some(old) = by_stamp.insert(t, s.clone()) {
+            assert_eq!(old.position, s.position, "two different states for the sample at {t} ns");
+        }
+    }
+
+    let (mut worst_pos, mut worst_cmd, mut worst_ref) = (0.0f64, 0.0f64, 0.0f64);
+    for rec in &expected {
+        let got = by_stamp
+            .get(&rec.stamp_ns)
+            .unwrap_or_else(|| panic!("no controller state stamped {} ns (sample {})", rec.stamp_ns, rec.stamp_ns / period_ns));
+        let k = rec.stamp_ns / period_ns;
+        let dp = (got.position - rec.measured_m).abs();
+        let du = (got.command - rec.output.command_v).abs();
+        let dr = (got.reference - rec.output.reference_m).abs();
+        assert!(
+            dp <= 1e-9 && du <= 1e-9 && dr <= 1e-9,
+            "sample {k} (t = {:.3} s) differs from feed_sim: position {} vs {} m, command {} vs {} V, reference {} vs {} m",
+            rec.stamp_ns as f64 * 1e-9,
+            got.position,
+            rec.measured_m,
+            got.command,
+            rec.output.command_v,
+            got.reference,
+            rec.output.reference_m
+        );
+        assert_eq!(got.controller, "pole_placement");
+        worst_pos = worst_pos.max(dp);
+        worst_cmd = worst_cmd.max(du);
+        worst_ref = worst_ref.max(dr);
+    }
+    // The run must have done something: the paper sine is being tracked with a few mm of error.
+    let peak = expected.iter().map(|r| r.output.tracking_error_m.abs()).fold(0.0, f64::max);
+    assert!(peak > 1e-3, "feed_sim's run does not move ({peak} m peak error): the comparison would be empty");
+
+    let stats = feed_system_tests::stats::PlantStats::read(&stats_path).unwrap();
+    assert_eq!(stats.mode, "lockstep");
+    assert_eq!(stats.cycles, steps as u64, "plant cycles");
+    eprintln!(
+        "lockstep_matches_feed_sim: {steps} samples equal; worst |Δposition| {worst_pos:e} m, |Δcommand| {worst_cmd:e} V, \
+         |Δreference| {worst_ref:e} m; {:.0} steps/s over DDS, {} resends",
+        stats.steps_per_s, stats.resends
+    );
+}
