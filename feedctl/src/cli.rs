@@ -140,6 +140,7 @@ pub enum EchoTopic {
     /// feed/controller_state (feed_msgs/msg/ControllerState)
     State,
     /// feed/joint_states (sensor_msgs/msg/JointState)
+    #[value(name = "joint_states", alias = "joint-states")]
     JointStates,
 }
 

@@ -296,7 +296,23 @@ pub struct StatusReport {
     pub publishers: Vec<(String, usize)>,
     pub stats: Option<LoopStats>,
     pub window_s: f64,
-    pub warnings: Vec<Log>,
+    /// Distinct (level, logger, text) in order of last appearance, with how often each came.
+    pub warnings: Vec<(Log, usize)>,
+}
+
+/// Keeps the last `keep` distinct warnings (same level, logger and text counted together).
+pub fn summarize_warnings(logs: Vec<Log>, keep: usize) -> Vec<(Log, usize)> {
+    let mut out: Vec<(Log, usize)> = Vec::new();
+    for l in logs {
+        if let Some(i) = out.iter().position(|(o, _)| o.level == l.level && o.name == l.name && o.msg == l.msg) {
+            let (_, n) = out.remove(i);
+            out.push((l, n + 1));
+        } else {
+            out.push((l, 1));
+        }
+    }
+    let skip = out.len().saturating_sub(keep);
+    out.split_off(skip)
 }
 
 fn level_name(l: u8) -> &'static str {
@@ -358,8 +374,9 @@ impl StatusReport {
             o += " none\n";
         } else {
             o += "\n";
-            for l in &self.warnings {
-                o += &format!("  [{}] [{:.3}] [{}]: {}\n", level_name(l.level), l.stamp.to_secs_f64(), l.name, l.msg);
+            for (l, n) in &self.warnings {
+                let times = if *n > 1 { format!(" (x{n})") } else { String::new() };
+                o += &format!("  [{}] [{:.3}] [{}]: {}{times}\n", level_name(l.level), l.stamp.to_secs_f64(), l.name, l.msg);
             }
         }
         o
@@ -400,17 +417,33 @@ pub async fn status(s: &mut Session, window: Duration) -> Result<()> {
     }
     let sampled_s = window_end.map_or(start.elapsed().as_secs_f64(), |_| window.as_secs_f64());
 
-    // Nodes: the latest ros_discovery_info of each participant, hidden nodes (leading '_') left out.
+    // Nodes: the latest ros_discovery_info of each participant, hidden nodes (leading '_') left
+    // out. Discovery can lag behind the data under load: if no node is known yet, wait for one
+    // until the timeout.
     let mut by_participant: BTreeMap<String, Vec<String>> = BTreeMap::new();
-    while let Ok(Some(sample)) = discovery.take_next_sample() {
-        let info = sample.into_value();
-        let names = info
-            .nodes()
-            .iter()
-            .filter(|n| !n.name().starts_with('_'))
-            .map(|n| n.fully_qualified_name())
-            .collect();
-        by_participant.insert(format!("{:?}", info.gid()), names);
+    let mut drain = |by: &mut BTreeMap<String, Vec<String>>| loop {
+        match discovery.take_next_sample() {
+            Ok(Some(sample)) => {
+                let info = sample.into_value();
+                let names = info
+                    .nodes()
+                    .iter()
+                    .filter(|n| !n.name().starts_with('_'))
+                    .map(|n| n.fully_qualified_name())
+                    .collect();
+                by.insert(format!("{:?}", info.gid()), names);
+            }
+            Ok(None) => break,
+            Err(_) => continue, // an undecodable sample: skip it
+        }
+    };
+    let nodes_deadline = Instant::now() + s.timeout.saturating_sub(start.elapsed());
+    loop {
+        drain(&mut by_participant);
+        if by_participant.values().any(|v| !v.is_empty()) || Instant::now() >= nodes_deadline {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
     }
     let mut nodes: Vec<String> = by_participant.into_values().flatten().collect();
     nodes.sort();
@@ -422,7 +455,7 @@ pub async fn status(s: &mut Session, window: Duration) -> Result<()> {
         let c = s.publisher_count(&r);
         publishers.push((r, c));
     }
-    let report = StatusReport { nodes, publishers, stats: loop_stats(&got), window_s: sampled_s, warnings };
+    let report = StatusReport { nodes, publishers, stats: loop_stats(&got), window_s: sampled_s, warnings: summarize_warnings(warnings, 10) };
     out(&report.render())?;
     if report.stats.is_none() {
         return Err(Error::Timeout { what: format!("a message on {state_topic}"), timeout: s.timeout });
