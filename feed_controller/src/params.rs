@@ -10,9 +10,9 @@ use std::borrow::Cow;
 use feed_params::{ParamError, ParamSet, ParamSpec, ParamTable, Range, Value};
 
 use crate::design::{DesignError, PlantModel};
-use crate::law::mrac::{MracConfigError, MracPaperConfig, MracRd3Config, DEFAULT_THETA_NORM_MAX, MRAC_THETA_CAPACITY};
+use crate::law::mrac::{rd3_matching_parameters, MracConfigError, MracPaperConfig, MracRd3Config, DEFAULT_THETA_NORM_MAX, MRAC_THETA_CAPACITY};
 use crate::law::pole_placement::{PolePlacementDesign, Poles};
-use crate::reference::{ReferenceError, Stroke};
+use crate::reference::{ReferenceError, ReferenceProfile, Stroke};
 
 /// Which law drives the axis.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -155,10 +155,24 @@ pub static PARAMS: ParamTable = ParamTable {
             "Relative-degree-3 MRAC: adaptation gain γ of the high-frequency-gain estimate ρ."),
         double("mrac.rd3.rho_initial", 0.03224, POSITIVE, "",
             "Relative-degree-3 MRAC: initial ρ (true value kp/km ≈ 0.0645; the default is half of it)."),
+        flag("mrac.rd3.warm_start_from_model",  true,
+            "Relative-degree-3 MRAC: when mrac.theta_initial is empty, start from the exact matching parameters θ*, ρ* of the nominal model (model.*), so a switch to MRAC does not begin with a long adaptive transient; false = the paper's θ(0) = 0."),
         double("mrac.leakage", 0.0, Range::Double { min: 0.0, max: 1e6 }, "1/s",
             "σ-modification: θ̇ gets −σ·Γ·θ (robustness against drift at some cost in accuracy; 0 = off)."),
         double("mrac.theta_norm_max", DEFAULT_THETA_NORM_MAX, POSITIVE, "",
             "Projection radius: θ is kept inside ‖θ‖ ≤ this value (far above the nominal values; only stops drift)."),
+        choice("reference.waveform", "", &["", "hold", "step", "ramp", "sine"],
+            "Reference profile followed from the first sample (\"\" = none: hold the first measured position); feed/reference_profile and feed/setpoint replace it."),
+        double("reference.amplitude", 0.0, Range::Double { min: -10.0, max: 10.0 }, "m",
+            "Initial profile: amplitude (step height, ramp travel, sine amplitude), as the ReferenceProfile field."),
+        double("reference.frequency", 0.0, Range::Double { min: 0.0, max: 10000.0 }, "Hz",
+            "Initial profile: sine frequency (ignored by the other waveforms)."),
+        double("reference.offset", 0.0, Range::Double { min: -10.0, max: 10.0 }, "m",
+            "Initial profile: offset added to the waveform (the hold position)."),
+        double("reference.phase", 0.0, Range::Double { min: -1000.0, max: 1000.0 }, "rad",
+            "Initial profile: sine phase at the profile's start."),
+        double("reference.duration", 0.0, Range::Double { min: 0.0, max: 1e6 }, "s",
+            "Initial profile: ramp time, or for a sine the time after which it holds (0 = forever)."),
     ],
 };
 
@@ -325,6 +339,16 @@ impl ControllerConfig {
             rho_gain: set.f64("mrac.rd3.rho_gain"),
             rho_initial: set.f64("mrac.rd3.rho_initial"),
         };
+        // θ(0) = 0 makes the incoming MRAC command nothing until it has adapted (a 60–80 mm transient
+        // on the paper's sine after a switch from pole placement); the nominal model already gives
+        // the matching point, so start there unless told otherwise.
+        let mut mrac_rd3 = mrac_rd3;
+        if mrac_rd3.theta_initial_len == 0 && set.bool("mrac.rd3.warm_start_from_model") {
+            let matching = rd3_matching_parameters(model.gain, [0.0, model.a0, model.a1], &mrac_rd3)?;
+            mrac_rd3.theta_initial[..matching.theta.len()].copy_from_slice(&matching.theta);
+            mrac_rd3.theta_initial_len = matching.theta.len();
+            mrac_rd3.rho_initial = matching.rho;
+        }
         // Both structures are validated (and later built), whichever is selected: a switch of
         // mrac.structure must never find a configuration that cannot run.
         mrac_paper.validate()?;
@@ -338,6 +362,7 @@ impl ControllerConfig {
         if !(measurement_timeout_s > 0.0) {
             return Err(invalid("measurement_timeout_s", "must be > 0"));
         }
+        initial_profile(set, &stroke)?;
         Ok(ControllerConfig {
             controller,
             mrac_structure,
@@ -372,4 +397,24 @@ impl ControllerConfig {
         let cfg = ControllerConfig::from_params(&next)?;
         Ok((next, cfg))
     }
+}
+
+/// The profile the `reference.*` parameters describe, checked against `stroke`: `None` when
+/// `reference.waveform` is empty (hold the first measured position).
+pub fn initial_profile(set: &ParamSet, stroke: &Stroke) -> Result<Option<ReferenceProfile>, ConfigError> {
+    let waveform = set.str("reference.waveform");
+    if waveform.is_empty() {
+        return Ok(None);
+    }
+    let profile = ReferenceProfile::from_fields(
+        waveform,
+        set.f64("reference.amplitude"),
+        set.f64("reference.frequency"),
+        set.f64("reference.offset"),
+        set.f64("reference.phase"),
+        set.f64("reference.duration"),
+    )
+    .and_then(|p| p.validate(stroke).map(|()| p))
+    .map_err(|e| invalid("reference.waveform", format!("the reference.* profile is refused: {e}")))?;
+    Ok(Some(profile))
 }

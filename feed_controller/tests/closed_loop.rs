@@ -146,7 +146,9 @@ fn switching_pole_placement_to_mrac_and_back_is_bumpless() {
 
 #[test]
 fn mrac_adapts_only_while_active() {
-    let pp = config(&[]);
+    // From θ(0) = 0 (the paper's start) so "adapted" is plain to see; the default warm start from
+    // the nominal model's θ* is covered by `rd3_warm_start_begins_at_the_matching_parameters`.
+    let pp = config(&[("mrac.rd3.warm_start_from_model", Value::Bool(false))]);
     let mut sup = Supervisor::new(&pp).unwrap();
     sup.set_profile(&ReferenceProfile::PAPER_SINE).unwrap();
     let mut p = plant(false);
@@ -159,6 +161,29 @@ fn mrac_adapts_only_while_active() {
     assert!(out.last().unwrap().theta().iter().any(|t| *t != 0.0), "active MRAC adapts");
     sup.reset_adaptation();
     assert!(sup.mrac_rd3().theta().iter().all(|t| *t == 0.0));
+}
+
+#[test]
+fn rd3_warm_start_begins_at_the_matching_parameters() {
+    let cfg = config(&[]);
+    let model = cfg.model;
+    let matching = feed_controller::law::mrac::rd3_matching_parameters(model.gain, [0.0, model.a0, model.a1], &cfg.mrac_rd3)
+        .unwrap();
+    assert_eq!(&cfg.mrac_rd3.theta_initial[..6], &matching.theta[..]);
+    assert_eq!(cfg.mrac_rd3.rho_initial, matching.rho);
+    // θ* of the paper's model (errata: [15.509, −5.109, −16.557, −70.732, 106.624, 55.222]).
+    assert!((matching.theta[0] - 15.509).abs() < 1e-3 && (matching.theta[4] - 106.624).abs() < 1e-3);
+    // A switch from pole placement to a warm-started MRAC tracks at once: no adaptive transient.
+    let mut sup = Supervisor::new(&cfg).unwrap();
+    sup.set_profile(&ReferenceProfile::PAPER_SINE).unwrap();
+    let mut p = plant(false);
+    run(&mut sup, &mut p, 2_000, |_, _| {});
+    let mut mrac = cfg;
+    mrac.controller = ControllerKind::Mrac;
+    sup.reconfigure(&mrac).unwrap();
+    let out = run(&mut sup, &mut p, 3_000, |_, _| {});
+    let worst = peak_abs(out.iter().map(|o| o.tracking_error_m));
+    assert!(worst < 0.008, "tracking error after a warm-started switch {worst} m");
 }
 
 #[test]
