@@ -1,0 +1,118 @@
+//! The node's fail-safes: 0 V on SIGTERM/SIGINT (then exit 0), 0 V with measurement_timed_out
+//! when samples stop, and malformed samples refused without a command.
+
+mod node_support;
+
+use std::time::{Duration, Instant};
+
+use node_support::*;
+
+/// Runs `n` lockstep cycles towards a 10 mm step; returns the peak |command| (far from 0 V).
+async fn drive(peer: &Peer, plant: &mut feed_plant_sim::Plant, n: u64) -> f64 {
+    let mut peak = 0.0f64;
+    for k in 0..n {
+        let y = plant.measured_position_m();
+        let u = peer.exchange(stamp(k, 1_000_000), y).await.voltage;
+        plant.step(u);
+        peak = peak.max(u.abs());
+    }
+    peak
+}
+
+const STEP_ARGS: [&str; 4] = ["-p", "reference.waveform:=step", "-p", "reference.amplitude:=0.01"];
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_sends_zero_volts_then_exits_zero() {
+    const DOMAIN: u16 = 74;
+    let mut controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
+    let peer = Peer::new(DOMAIN);
+    peer.wait_for_controller().await;
+    let mut plant = paper_plant();
+    let peak = drive(&peer, &mut plant, 20).await;
+    assert!(peak > 0.5, "the step must drive the axis ({peak} V)");
+    peer.drain();
+    controller.signal(libc::SIGTERM);
+    let cmd = peer.command_where("0 V", |c| c.voltage == 0.0).await;
+    assert!(cmd.header.stamp.sec > 1_000_000_000, "stamped now (system clock): {:?}", cmd.header.stamp);
+    let status = controller.wait_exit(Duration::from_secs(10)).await;
+    assert_eq!(status.code(), Some(0), "{}", controller.log_text());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigint_sends_zero_volts_then_exits_zero() {
+    const DOMAIN: u16 = 75;
+    let mut controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
+    let peer = Peer::new(DOMAIN);
+    peer.wait_for_controller().await;
+    let mut plant = paper_plant();
+    drive(&peer, &mut plant, 5).await;
+    peer.drain();
+    controller.signal(libc::SIGINT);
+    peer.command_where("0 V", |c| c.voltage == 0.0).await;
+    assert_eq!(controller.wait_exit(Duration::from_secs(10)).await.code(), Some(0));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn zero_volts_and_timed_out_when_samples_stop_then_recovery() {
+    const DOMAIN: u16 = 76;
+    let mut args = STEP_ARGS.to_vec();
+    args.extend(["-p", "measurement_timeout_s:=0.2"]);
+    let controller = ControllerProcess::start(DOMAIN, &args);
+    let peer = Peer::new(DOMAIN);
+    peer.wait_for_controller().await;
+    let mut plant = paper_plant();
+    let peak = drive(&peer, &mut plant, 30).await;
+    let stopped = Instant::now();
+    assert!(peak > 0.5, "the step must drive the axis ({peak} V)");
+    let state = peer.state_where("measurement_timed_out", |s| s.measurement_timed_out).await;
+    let after = stopped.elapsed();
+    assert_eq!(state.command, 0.0);
+    let cmd = peer.command_where("0 V", |c| c.voltage == 0.0).await;
+    assert!(cmd.header.stamp.sec > 1_000_000_000, "stamped now: {:?}", cmd.header.stamp);
+    eprintln!("timed out {after:?} after the last sample (timeout 0.2 s, check every 0.05 s)");
+    assert!(after >= Duration::from_millis(200), "too early: {after:?}");
+    assert!(after < Duration::from_millis(1000), "too late: {after:?}");
+
+    // Samples resume: the loop runs again, from 0 V without a jump.
+    peer.drain();
+    let y = plant.measured_position_m();
+    let resumed = peer.exchange(stamp(30, 1_000_000), y).await;
+    assert!(resumed.voltage.abs() < 0.5, "ramps in from 0 V, got {} V", resumed.voltage);
+    let s = peer.state_where("the resumed cycle", |s| s.cycle == 30).await;
+    assert!(!s.measurement_timed_out);
+    let log = controller.log_text();
+    assert_eq!(log.matches("no feed/joint_states sample for").count(), 1, "warned once:\n{log}");
+    assert!(log.contains("samples resumed"), "{log}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn malformed_samples_get_no_command_and_are_logged_once_per_burst() {
+    const DOMAIN: u16 = 77;
+    let controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
+    let peer = Peer::new(DOMAIN);
+    peer.wait_for_controller().await;
+    let mut plant = paper_plant();
+    drive(&peer, &mut plant, 3).await;
+    // Three bad samples, then a good one: only the good one is answered.
+    let bad_stamp = stamp(100, 1_000_000);
+    for (names, positions) in [(vec!["other".to_string()], vec![0.0]), (vec![], vec![]), (vec![], vec![f64::NAN])] {
+        let msg = feed_msgs::sensor_msgs::JointState {
+            header: feed_msgs::std_msgs::Header { stamp: bad_stamp, frame_id: String::new() },
+            name: names,
+            position: positions,
+            ..Default::default()
+        };
+        peer.joints.publish(msg).unwrap();
+    }
+    let y = plant.measured_position_m();
+    let good = peer.exchange(stamp(3, 1_000_000), y).await;
+    assert!(good.voltage.is_finite());
+    // No command was ever sent for the bad stamp; the cycle counter skipped the bad samples.
+    while let Ok(Some((c, _))) = peer.command.take() {
+        assert_ne!(c.header.stamp, bad_stamp);
+    }
+    peer.state_where("cycle 3", |s| s.cycle == 3).await;
+    let log = controller.log_text();
+    assert_eq!(log.matches("feed/joint_states sample refused").count(), 1, "{log}");
+    assert!(log.contains("samples valid again after 3 refused"), "{log}");
+}
