@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Every benchmark of the project, by hand (not part of tests/run.sh): one release build, then
+#  a) dds_lockstep: lockstep closed loop over DDS, feed_controller and an rclpy echo in its place
+#     (steps/s, sample->command round trip median/p99/max from the plant's stats_file);
+#  b) dds_realtime: real time 1 kHz for 60 s (missed cycles, period jitter);
+#  c) feed_sim_wall: feed_sim 20 s with friction, executable and library wall time;
+#  and the per-step benches of the crates (feed_controller, feed_plant_sim, feed_bag).
+# Prints a summary table at the end; the full output is in tests/.bench.log.
+#
+# Usage: tests/bench.sh [--quick]   (--quick: 2 s lockstep, 10 s real time, 2 feed_sim runs)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+export CARGO_TERM_COLOR=never
+log="$root/tests/.bench.log"
+: > "$log"
+
+lockstep_s=10; realtime_s=60; sim_runs=5
+if [[ "${1:-}" == "--quick" ]]; then lockstep_s=2; realtime_s=10; sim_runs=2; fi
+
+step() { printf '\n=== %s ===\n' "$*" | tee -a "$log"; }
+
+step "cargo build --release --workspace --all-targets"
+cargo build --release --workspace --all-targets 2>&1 | tail -3
+export FEED_BIN_DIR="${FEED_BIN_DIR:-${CARGO_TARGET_DIR:-$root/target}/release}"
+
+if [[ ! -f build/env.sh ]]; then
+  step "Python environment (for the rclpy echo)"
+  bash tests/setup_python.sh
+fi
+
+run() { # name, command...
+  local name=$1; shift
+  step "$name"
+  local status=0
+  "$@" 2>&1 | grep -v -E '^\s*(Compiling|Finished|Running|Blocking|Executable)' | tee -a "$log" || status=$?
+  [[ $status -eq 0 ]] || echo "!!! $name failed (exit $status)" | tee -a "$log"
+}
+
+run "a) lockstep over DDS" cargo bench -q -p feed_system_tests --bench dds_lockstep -- "$lockstep_s"
+run "b) real time 1 kHz" cargo bench -q -p feed_system_tests --bench dds_realtime -- "$realtime_s"
+run "c) feed_sim 20 s" cargo bench -q -p feed_system_tests --bench feed_sim_wall -- "$sim_runs"
+for crate in feed_controller feed_plant_sim feed_bag; do
+  run "per-step benches: $crate" cargo bench -q -p "$crate"
+done
+
+# ---- summary -------------------------------------------------------------------------------
+kv() { # bench key -> value from the BENCH lines
+  grep -E "^BENCH $1 " "$log" | tail -1 | tr ' ' '\n' | sed -n "s/^$2=//p"
+}
+row() { printf '| %-52s | %14s | %-22s |\n' "$1" "${2:-n/a}" "$3"; }
+echo
+echo "=== summary (full output: tests/.bench.log) ==="
+printf '| %-52s | %14s | %-22s |\n' "figure" "value" "target"
+printf '|%s|%s|%s|\n' "------------------------------------------------------" "----------------" "------------------------"
+row "a) lockstep, feed_controller: steps/s" "$(kv dds_lockstep rust_steps_per_s)" ">= 5000"
+row "a) lockstep, feed_controller: round trip median µs" "$(kv dds_lockstep rust_median_us)" "<= 100"
+row "a) lockstep, feed_controller: round trip p99 µs" "$(kv dds_lockstep rust_p99_us)" "<= 300"
+row "a) lockstep, feed_controller: round trip max µs" "$(kv dds_lockstep rust_max_us)" ""
+row "a) lockstep, rclpy echo: steps/s" "$(kv dds_lockstep py_steps_per_s)" ""
+row "a) lockstep, rclpy echo: round trip median µs" "$(kv dds_lockstep py_median_us)" ""
+row "a) lockstep, rclpy echo: round trip p99 µs" "$(kv dds_lockstep py_p99_us)" ""
+row "a) rclpy / feed_controller median ratio" "$(kv dds_lockstep ratio_median)" ""
+row "b) real time ${realtime_s} s: cycles" "$(kv dds_realtime cycles)" ""
+row "b) real time: missed cycles" "$(kv dds_realtime missed)" "0"
+row "b) real time: period jitter p99 µs" "$(kv dds_realtime jitter_p99_us)" "<= 100"
+row "b) real time: period jitter max µs" "$(kv dds_realtime jitter_max_us)" ""
+row "b) real time: round trip p50 / p99 µs" "$(kv dds_realtime latency_p50_us) / $(kv dds_realtime latency_p99_us)" ""
+row "c) feed_sim 20 s PP, executable median ms" "$(kv feed_sim_wall pole_placement_exe_ms)" ""
+row "c) feed_sim 20 s PP, library median ms" "$(kv feed_sim_wall pole_placement_lib_ms)" ""
+row "c) feed_sim 20 s MRAC, executable median ms" "$(kv feed_sim_wall mrac_exe_ms)" ""
+row "c) feed_sim 20 s MRAC, library median ms" "$(kv feed_sim_wall mrac_lib_ms)" ""
+echo
+echo "per-step benches of the crates:"
+grep -E 'ns/step|ns/msg|MB/s|msg/s|µs|CPU' "$log" | grep -v -E '^(BENCH|\|)' | grep -v -E 'targets|round trip|dds_' | sed 's/^/  /' || true
+if grep -q '^!!! ' "$log"; then echo; grep '^!!! ' "$log"; exit 1; fi
