@@ -9,7 +9,7 @@ mod args;
 mod yaml;
 
 pub use args::{parse_ros_args, RosArgs, RosArgsError};
-pub use yaml::{load_params_file, parse_params_yaml, yaml_to_value};
+pub use yaml::{load_params_file, load_params_file_for, parse_params_yaml, parse_params_yaml_for, yaml_to_value};
 
 use std::borrow::Cow;
 use std::fmt;

@@ -64,6 +64,39 @@ fn section_matches(key: &str, node: &str, namespace: &str) -> bool {
 /// The parameters a params file gives the node `node` in `namespace` ("/" for the root), wildcard
 /// sections first, then the node's own, in file order (later entries win when applied in order).
 pub fn parse_params_yaml(text: &str, node: &str, namespace: &str) -> Result<Vec<(String, Value)>, String> {
+    parse_params_yaml_for(text, node, namespace, |_| true)
+}
+
+/// As [`parse_params_yaml`], but entries of wildcard sections (`/**`) whose name `known` refuses are
+/// dropped: a wildcard section serves every node of a launch, so a name only some nodes have is no
+/// error for the others (rclcpp ignores them too). A node's own section stays strict, so a typo in it
+/// is still reported.
+pub fn parse_params_yaml_for(
+    text: &str,
+    node: &str,
+    namespace: &str,
+    known: impl Fn(&str) -> bool,
+) -> Result<Vec<(String, Value)>, String> {
+    let (mut wildcard, own) = parse_sections(text, node, namespace)?;
+    wildcard.retain(|(name, _)| known(name));
+    wildcard.extend(own);
+    Ok(wildcard)
+}
+
+/// `parse_params_yaml_for` on a file, with the file's name in every error.
+pub fn load_params_file_for(
+    path: &Path,
+    node: &str,
+    namespace: &str,
+    known: impl Fn(&str) -> bool,
+) -> Result<Vec<(String, Value)>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    parse_params_yaml_for(&text, node, namespace, known).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+type Entries = Vec<(String, Value)>;
+
+fn parse_sections(text: &str, node: &str, namespace: &str) -> Result<(Entries, Entries), String> {
     let doc: Yaml = serde_yaml::from_str(text).map_err(|e| format!("not valid YAML: {e}"))?;
     let Yaml::Mapping(sections) = doc else {
         return Err("a params file is a mapping of node names to {ros__parameters: ...}".into());
@@ -81,8 +114,7 @@ pub fn parse_params_yaml(text: &str, node: &str, namespace: &str) -> Result<Vec<
         let target = if key.starts_with("/**") { &mut wildcard } else { &mut own };
         flatten("", params, target).map_err(|e| format!("section '{key}': {e}"))?;
     }
-    wildcard.extend(own);
-    Ok(wildcard)
+    Ok((wildcard, own))
 }
 
 /// `parse_params_yaml` on a file, with the file's name in every error.
@@ -131,6 +163,13 @@ feed_plant_sim:
         let f = "/arm1/feed_controller:\n  ros__parameters:\n    rate_hz: 500.0\n";
         assert_eq!(parse_params_yaml(f, "feed_controller", "/arm1").unwrap().len(), 1);
         assert!(parse_params_yaml(f, "feed_controller", "/").unwrap().is_empty());
+    }
+
+    #[test]
+    fn wildcard_names_a_node_lacks_are_dropped_its_own_are_not() {
+        let f = "/**:\n  ros__parameters:\n    use_sim_time: true\n    rate_hz: 500.0\nn:\n  ros__parameters:\n    typo: 1\n";
+        let p = parse_params_yaml_for(f, "n", "/", |name| name == "use_sim_time" || name == "typo").unwrap();
+        assert_eq!(p.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(), vec!["use_sim_time", "typo"]);
     }
 
     #[test]

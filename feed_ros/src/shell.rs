@@ -5,7 +5,7 @@ use crate::error::{NameError, ShellError, StartError};
 use crate::logging::{Level, Logger};
 use crate::names::{NodeIdentity, Remap};
 use crate::params::{ParamCore, ParamServers, ParamTask, Validator};
-use feed_params::{load_params_file, parse_ros_args, ParamSet, ParamTable, Value};
+use feed_params::{load_params_file_for, parse_ros_args, ParamSet, ParamTable, Value};
 use futures::StreamExt;
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, ServiceMapping,
@@ -94,8 +94,9 @@ impl NodeShell {
         let core = Arc::new(ParamCore::new(table, Box::new(validate) as Box<Validator>));
         let mut changes: Vec<(String, Value)> = Vec::new();
         for file in &args.params_files {
-            let from_file =
-                load_params_file(file, identity.name(), identity.namespace()).map_err(StartError::Params)?;
+            let known = |name: &str| name == "use_sim_time" || table.spec(name).is_some();
+            let from_file = load_params_file_for(file, identity.name(), identity.namespace(), known)
+                .map_err(StartError::Params)?;
             changes.extend(from_file);
         }
         changes.extend(args.params.iter().cloned());

@@ -4,8 +4,9 @@
 
 use std::path::PathBuf;
 
+use feed_controller::params::ControllerConfig;
 use feed_controller::reference::ReferenceProfile;
-use feed_params::{parse_params_yaml, ParamSet, Value};
+use feed_params::{parse_params_yaml_for, ParamSet, Value};
 use serde::Deserialize;
 
 /// The paper's design, the base of every run (`launch_scripts/params/paper.yaml`).
@@ -114,7 +115,9 @@ impl SimSetup {
         let mut plant_params = ParamSet::defaults(&feed_plant_sim::PARAMS);
         let mut apply_file = |text: &str, origin: &str| -> Result<(), SetupError> {
             for (set, node) in [(&mut controller_params, CONTROLLER_NODE), (&mut plant_params, PLANT_NODE)] {
-                let values = parse_params_yaml(text, node, "/").map_err(|e| SetupError::ParamsFile(format!("{origin}: {e}")))?;
+                let table = set.table();
+                let values = parse_params_yaml_for(text, node, "/", |name| table.spec(name).is_some())
+                    .map_err(|e| SetupError::ParamsFile(format!("{origin}: {e}")))?;
                 for (name, value) in &values {
                     set.set(name, value).map_err(|e| SetupError::ParamsFile(format!("{origin}: {node}: {e}")))?;
                 }
@@ -155,9 +158,14 @@ impl SimSetup {
             check_configs(&c, &p)?;
         }
 
+        // --reference, else the node's own reference.* parameters, else the paper's sine.
         let reference = match &args.reference_yaml {
             Some(text) => parse_reference_yaml(text)?,
-            None => ReferenceProfile::PAPER_SINE,
+            None => feed_controller::params::initial_profile(&controller_params, &ControllerConfig::from_params(&controller_params)
+                .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?
+                .stroke)
+            .map_err(|e| SetupError::Reference(e.to_string()))?
+            .unwrap_or(ReferenceProfile::PAPER_SINE),
         };
         let duration_s = args.duration_s.unwrap_or(20.0);
         if !(duration_s.is_finite() && duration_s > 0.0) {
@@ -206,6 +214,18 @@ mod tests {
         }
         let args = SimArgs { reference_yaml: Some("{waveform: sine, amplitude: 0.5, frequency: 1}".into()), ..SimArgs::default() };
         assert!(SimSetup::from_args(&args).unwrap_err().to_string().contains("stroke"), "out-of-stroke sine");
+    }
+
+    #[test]
+    fn reference_parameters_give_the_profile_when_no_reference_is_given() {
+        let sets = |w: &str| vec![format!("feed_controller.reference.waveform={w}"), "feed_controller.reference.offset=0.01".into()];
+        let s = SimSetup::from_args(&SimArgs { sets: sets("step"), ..SimArgs::default() }).unwrap();
+        assert_eq!((s.reference.waveform.name(), s.reference.offset_m), ("step", 0.01));
+        let with_yaml = SimArgs { sets: sets("step"), reference_yaml: Some("{waveform: hold}".into()), ..SimArgs::default() };
+        assert_eq!(SimSetup::from_args(&with_yaml).unwrap().reference.waveform.name(), "hold", "--reference wins");
+        assert_eq!(SimSetup::from_args(&SimArgs::default()).unwrap().reference, ReferenceProfile::PAPER_SINE);
+        let out = SimArgs { sets: vec!["feed_controller.reference.waveform=step".into(), "feed_controller.reference.amplitude=0.5".into()], ..SimArgs::default() };
+        assert!(SimSetup::from_args(&out).unwrap_err().to_string().contains("stroke"));
     }
 
     #[test]
