@@ -14,8 +14,10 @@ cargo build --release --workspace --all-targets
 export FEED_BIN_DIR="$root/target/release"
 
 step "Rust tests"
+set +e
 cargo test --release --workspace --no-fail-fast 2>&1 | tee tests/.rust-tests.log
 rust_status=${PIPESTATUS[0]}
+set -e
 
 step "Python environment (rclpy, feed_msgs interface build, bag readers)"
 bash tests/setup_python.sh
