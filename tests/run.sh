@@ -26,11 +26,17 @@ source build/env.sh
 
 step "Python tests (real rclpy peer, bag readers)"
 set +e
-"$root/.venv/bin/python" -m pytest -q tests/rclpy tests/bag tests/launch
-py_status=$?
+"$root/.venv/bin/python" -m pytest -q tests/rclpy tests/bag tests/launch 2>&1 | tee tests/.py-tests.log
+py_status=${PIPESTATUS[0]}
 set -e
 
 step "done"
-rust_summary=$(grep -E '^test result:' tests/.rust-tests.log | awk '{p+=$4; f+=$6} END {print p+0, f+0}')
-echo "rust: $rust_summary (passed failed)"
+read -r rust_passed rust_failed < <(grep -E '^test result:' tests/.rust-tests.log | awk '{p+=$4; f+=$6} END {print p+0, f+0}')
+py_line=$(grep -E '[0-9]+ (passed|failed)' tests/.py-tests.log | tail -n 1)
+py_passed=$(sed -nE 's/.*[^0-9]?([0-9]+) passed.*/\1/p' <<<"$py_line"); py_passed=${py_passed:-0}
+py_failed=$(sed -nE 's/.*[^0-9]?([0-9]+) failed.*/\1/p' <<<"$py_line"); py_failed=${py_failed:-0}
+echo "rust: $rust_passed passed, $rust_failed failed; python: $py_passed passed, $py_failed failed"
+[ "$rust_status" -eq 0 ] || echo "Rust tests failed (see tests/.rust-tests.log)"
+[ "$py_status" -eq 0 ] || echo "Python tests failed (see tests/.py-tests.log)"
+echo "total: $((rust_passed + py_passed)) passed, $((rust_failed + py_failed)) failed"
 [ "$rust_status" -eq 0 ] && [ "$py_status" -eq 0 ]
