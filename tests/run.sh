@@ -33,8 +33,8 @@ set -e
 step "done"
 read -r rust_passed rust_failed < <(grep -E '^test result:' tests/.rust-tests.log | awk '{p+=$4; f+=$6} END {print p+0, f+0}')
 py_line=$(grep -E '[0-9]+ (passed|failed)' tests/.py-tests.log | tail -n 1)
-py_passed=$(sed -nE 's/.*[^0-9]?([0-9]+) passed.*/\1/p' <<<"$py_line"); py_passed=${py_passed:-0}
-py_failed=$(sed -nE 's/.*[^0-9]?([0-9]+) failed.*/\1/p' <<<"$py_line"); py_failed=${py_failed:-0}
+py_passed=$(sed -nE 's/(^|.*[^0-9])([0-9]+) passed.*/\2/p' <<<"$py_line"); py_passed=${py_passed:-0}
+py_failed=$(sed -nE 's/(^|.*[^0-9])([0-9]+) failed.*/\2/p' <<<"$py_line"); py_failed=${py_failed:-0}
 echo "rust: $rust_passed passed, $rust_failed failed; python: $py_passed passed, $py_failed failed"
 [ "$rust_status" -eq 0 ] || echo "Rust tests failed (see tests/.rust-tests.log)"
 [ "$py_status" -eq 0 ] || echo "Python tests failed (see tests/.py-tests.log)"
