@@ -7,6 +7,8 @@
 //!   pole placement + reduced-order observer (Section 2) and MRAC (Section 3, two structures).
 //! - [`reference`]: the reference generator (hold, step, ramp, sine) with analytic derivatives.
 //! - [`supervisor`]: what a node runs each cycle: reference, active law, saturation, bumpless switching.
+//! - [`messages`]: conversions to and from the `feed_msgs` structs (ControllerState, ReferenceProfile,
+//!   JointState), shared by the node and feed_sim.
 //! - [`params`]: the feed_controller parameter table and the validated configuration built from it.
 //!
 //! Units: the boundary of this crate is SI (metres, volts, seconds), as on the topics. The laws work
@@ -18,6 +20,7 @@
 
 pub mod design;
 pub mod law;
+pub mod messages;
 pub mod params;
 pub mod reference;
 pub mod supervisor;

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use feed_bag::{BagError, BagOptions, BagWriter, QosProfile, TopicId, TopicInfo};
-use feed_controller::supervisor::ControllerOutput;
+use feed_controller::messages::controller_state_msg;
 use feed_msgs::builtin_interfaces::Time;
 use feed_msgs::msg::{ControllerState, DriveCommand, ReferenceProfile};
 use feed_msgs::rosgraph_msgs::Clock;
@@ -24,31 +24,6 @@ fn topic<M: RosMessage>(name: &str) -> TopicInfo {
         schema_text: M::schema_text(),
         type_hash: M::type_hash().to_string(),
         qos: QosProfile::default(),
-    }
-}
-
-/// The message a controller publishes on feed/controller_state for one cycle.
-pub fn controller_state_msg(stamp: Time, out: &ControllerOutput, cycle: u64, adaptation_enabled: bool) -> ControllerState {
-    ControllerState {
-        header: Header { stamp, frame_id: String::new() },
-        controller: out.controller.name().to_string(),
-        mrac_structure: out.structure.name().to_string(),
-        reference: out.reference_m,
-        reference_velocity: out.reference_velocity_m_s,
-        position: out.position_m,
-        velocity_estimate: out.velocity_estimate_m_s,
-        acceleration_estimate: out.acceleration_estimate_m_s2,
-        tracking_error: out.tracking_error_m,
-        reference_model_output: out.reference_model_m,
-        model_error: out.model_error_m,
-        command: out.command_v,
-        command_unsaturated: out.command_unsaturated_v,
-        saturated: out.saturated,
-        theta: out.theta().to_vec(),
-        rho: out.rho,
-        adaptation_enabled,
-        cycle,
-        ..ControllerState::default()
     }
 }
 
