@@ -418,8 +418,9 @@ pub async fn status(s: &mut Session, window: Duration) -> Result<()> {
     let sampled_s = window_end.map_or(start.elapsed().as_secs_f64(), |_| window.as_secs_f64());
 
     // Nodes: the latest ros_discovery_info of each participant, hidden nodes (leading '_') left
-    // out. Discovery can lag behind the data under load: if no node is known yet, wait for one
-    // until the timeout.
+    // out. A late joiner gets that transient-local sample only after the writer's next
+    // heartbeat, so it can lag behind the data: if no node is known yet, wait up to --timeout
+    // more for one.
     let mut by_participant: BTreeMap<String, Vec<String>> = BTreeMap::new();
     let mut drain = |by: &mut BTreeMap<String, Vec<String>>| loop {
         match discovery.take_next_sample() {
@@ -437,15 +438,19 @@ pub async fn status(s: &mut Session, window: Duration) -> Result<()> {
             Err(_) => continue, // an undecodable sample: skip it
         }
     };
-    let nodes_deadline = Instant::now() + s.timeout.saturating_sub(start.elapsed());
+    let nodes_deadline = Instant::now() + s.timeout;
     loop {
         drain(&mut by_participant);
-        if by_participant.values().any(|v| !v.is_empty()) || Instant::now() >= nodes_deadline {
+        if by_participant.values().any(|v| !v.is_empty())
+            || !s.nodes_with_parameter_services().is_empty()
+            || Instant::now() >= nodes_deadline
+        {
             break;
         }
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     let mut nodes: Vec<String> = by_participant.into_values().flatten().collect();
+    nodes.extend(s.nodes_with_parameter_services());
     nodes.sort();
     nodes.dedup();
 

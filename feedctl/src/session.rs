@@ -124,6 +124,27 @@ impl Session {
         sub.create_datareader_no_key_cdr(&topic, Some(rd::QOS_PUB.clone())).map_err(Error::dds("ros_discovery_info reader"))
     }
 
+    /// Nodes that serve parameters, from the DDS-discovered reply writers
+    /// `rr/<node>/get_parametersReply` (every rclcpp/rclpy node and every feed node has them).
+    /// Unlike ros_discovery_info this needs no transient-local history, so it is as quick as
+    /// topic matching.
+    pub fn nodes_with_parameter_services(&self) -> Vec<String> {
+        let mut v: Vec<String> = self
+            .ctx
+            .domain_participant()
+            .discovered_writers()
+            .iter()
+            .filter_map(|w| {
+                let t = &w.publication_topic_data.topic_name;
+                t.strip_prefix("rr/")?.strip_suffix("/get_parametersReply").map(|n| format!("/{n}"))
+            })
+            .filter(|n| !n.rsplit('/').next().unwrap_or("").starts_with('_'))
+            .collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+
     /// Number of publishers discovered on a (resolved) topic, whatever their node.
     pub fn publisher_count(&self, resolved: &str) -> usize {
         self.node.publisher_count(resolved)

@@ -273,7 +273,7 @@ async fn echo_joint_states() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn status_reports_nodes_rate_latency_controller_and_warnings() {
     const D: u16 = 96;
-    let mut peer = Peer::new(D, "/", "feed_controller");
+    let mut peer = Peer::with_parameter_services(D, "/", "feed_controller");
     let task = spawn_state_publisher(&mut peer, "/feed/controller_state", Duration::from_millis(2));
     let rosout = peer.publisher::<Log>("/rosout", "rcl_interfaces", "Log", &feed_ros::qos::reliable_depth(100));
     let logs = tokio::spawn(async move {
@@ -284,10 +284,10 @@ async fn status_reports_nodes_rate_latency_controller_and_warnings() {
             let _ = rosout.publish(Log { level: Log::INFO, name: "feed_controller".into(), msg: "all fine".into(), ..Default::default() });
         }
     });
-    let r = feedctl_async(D, &["status", "--window", "1"]).await;
+    let r = feedctl_async(D, &["--timeout", "15", "status", "--window", "1"]).await;
     ok(&r);
     let o = &r.stdout;
-    assert!(o.contains("nodes:\n") && o.contains("  /feed_controller\n"), "{o}");
+    assert!(o.contains("nodes:\n") && o.contains("  /feed_controller\n"), "{o}\nstderr: {}", r.stderr);
     assert!(!o.contains("_feedctl"), "hidden nodes are not listed: {o}");
     assert!(o.contains("  /feed/controller_state: 1\n"), "{o}");
     assert!(o.contains("controller: mrac (mrac.structure relative_degree_3)"), "{o}");

@@ -93,10 +93,17 @@ pub struct Peer {
 
 impl Peer {
     pub fn new(domain: u16, namespace: &str, name: &str) -> Peer {
+        Self::with_options(domain, namespace, name, NodeOptions::new().enable_rosout(false).start_parameter_services(false))
+    }
+
+    /// With ros2-client's own parameter services, as a real node has.
+    pub fn with_parameter_services(domain: u16, namespace: &str, name: &str) -> Peer {
+        Self::with_options(domain, namespace, name, NodeOptions::new().enable_rosout(false))
+    }
+
+    fn with_options(domain: u16, namespace: &str, name: &str, options: NodeOptions) -> Peer {
         let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
-        let mut node = ctx
-            .new_node(NodeName::new(namespace, name).unwrap(), NodeOptions::new().enable_rosout(false).start_parameter_services(false))
-            .unwrap();
+        let mut node = ctx.new_node(NodeName::new(namespace, name).unwrap(), options).unwrap();
         tokio::spawn(node.spinner().unwrap().spin());
         Peer { node, ctx }
     }
