@@ -51,8 +51,11 @@ async fn closed_loop_over_dds_equals_feed_sim() {
     assert!(last.compute_time > 0.0 && last.loop_latency >= last.compute_time, "{last:?}");
     assert!(peak_u > 1.0, "the sine must drive the axis (peak {peak_u} V)");
     eprintln!(
-        "{steps} lockstep cycles over DDS in {wall:?} ({:.0} µs each); max |Δy| = {max_dy:e} m, max |Δu| = {max_du:e} V",
-        wall.as_secs_f64() * 1e6 / steps as f64
+        "{steps} lockstep cycles over DDS in {wall:?} ({:.0} µs each); max |Δy| = {max_dy:e} m, max |Δu| = {max_du:e} V; \
+         last cycle in the node: update {:.1} µs, receipt→command {:.1} µs",
+        wall.as_secs_f64() * 1e6 / steps as f64,
+        last.compute_time * 1e6,
+        last.loop_latency * 1e6
     );
     drop(controller);
 }
@@ -105,8 +108,9 @@ async fn live_switch_to_mrac_through_the_parameter_service_is_bumpless() {
     let jumps: Vec<f64> = commands.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
     let around = &jumps[switched_at - 5..switched_at + 200];
     let max_jump = around.iter().cloned().fold(0.0, f64::max);
+    let at = around.iter().position(|j| *j == max_jump).unwrap() + switched_at - 5;
     let before = jumps[100..590].iter().cloned().fold(0.0, f64::max);
-    eprintln!("switch at cycle {switched_at}: max step-to-step command change {max_jump:.4} V after, {before:.4} V before");
+    eprintln!("switch at cycle {switched_at}: max step-to-step command change {max_jump:.4} V after (at cycle {at}), {before:.4} V before");
     assert!(max_jump <= 0.5, "command jumped by {max_jump} V at the switch");
     assert_eq!(peer.get_param("controller").await, ParameterValue::String("mrac".into()));
     assert!(controller.log_text().contains("controller pole_placement -> mrac"), "{}", controller.log_text());

@@ -173,11 +173,14 @@ impl Node {
         let Some(last) = &self.last else { return };
         let now_s = self.clock.now_secs();
         let age_s = now_s - last.received_s;
-        if !(age_s > self.config.measurement_timeout_s) {
+        if age_s <= self.config.measurement_timeout_s {
             return;
         }
-        let (time_s, position_m, measured_s) = (last.time_s + age_s, last.position_m, last.time_s);
-        let out = self.supervisor.update_measured(time_s, self.config.period_s, position_m, measured_s);
+        // The node decided the timeout on its own clock (the stamps may come from another one):
+        // the supervisor is told the measurement is arbitrarily old, so it cannot round its way
+        // into a normal cycle on the stale position.
+        let (time_s, position_m) = (last.time_s + age_s, last.position_m);
+        let out = self.supervisor.update_measured(time_s, self.config.period_s, position_m, f64::NEG_INFINITY);
         debug_assert_eq!(out.fault, Fault::MeasurementTimeout);
         let stamp = ros_time(self.clock.now());
         self.publish_command(DriveCommand { header: Header { stamp, frame_id: String::new() }, voltage: out.command_v });
