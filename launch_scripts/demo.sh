@@ -45,7 +45,10 @@ done
 export ROS_DOMAIN_ID=$domain
 
 params="$here/params/paper.yaml"
-bin="$root/target/release"
+# cargo's output: target/release, or wherever CARGO_TARGET_DIR points cargo (relative to the repo).
+target_dir=${CARGO_TARGET_DIR:-target}
+case "$target_dir" in /*) ;; *) target_dir="$root/$target_dir" ;; esac
+bin="$target_dir/release"
 ts=$(date +%Y%m%d_%H%M%S)
 bag="$root/bags/demo_$ts"
 logs="$root/bags/demo_$ts.logs"
@@ -168,14 +171,16 @@ if "$feedctl" --timeout 1 param get /feed_controller controller >/dev/null 2>&1;
 fi
 
 # ---------------------------------------------------------------- start the nodes
+# The recorder first: its readers exist before the first controller_state is published, so the
+# bag starts with the run instead of with what DDS re-sends to a reader that joined late.
+start feed_recorder --ros-args -p output:="$bag"
+wait_for "feed_recorder recording" 30 grep -q '^recording ' "$logs/feed_recorder.log"
 start feed_plant_sim --ros-args --params-file "$params" -p mode:=realtime -p rate_hz:=1000.0 \
     -p stats_file:="$logs/feed_plant_sim.stats.json"
 start feed_controller --ros-args --params-file "$params" -p controller:=pole_placement
-start feed_recorder --ros-args -p output:="$bag"
 
 wait_for "feed_controller parameter service" 30 "$feedctl" --timeout 2 param get /feed_controller controller
 wait_for "feed/controller_state flowing" 30 "$feedctl" --timeout 2 echo state --count 1 --json
-wait_for "feed_recorder recording" 30 grep -q '^recording ' "$logs/feed_recorder.log"
 
 # ---------------------------------------------------------------- the experiment
 # progress PHASE SECONDS: once per second, phase, elapsed time and the latest tracking error.
@@ -221,11 +226,12 @@ case "$active" in
     *mrac*) ;;
     *) die "after the switch feed_controller reports controller='$active', not mrac" ;;
 esac
-say "phase 2: MRAC (mrac.structure $("$feedctl" --timeout 5 param get /feed_controller mrac.structure 2>/dev/null || echo '?')) for ${mrac_s} s"
+structure=$("$feedctl" --timeout 5 param get /feed_controller mrac.structure 2>/dev/null || echo '?')
+say "phase 2: MRAC (mrac.structure ${structure##*: }) for ${mrac_s} s"
 progress mrac "$mrac_s"
 
 # ---------------------------------------------------------------- stop, in order
-say "stopping (SIGINT): feed_recorder, feed_controller, feed_plant_sim"
+say "stopping (SIGINT): feed_recorder, feed_controller, feed_plant_sim (the recorder first: no shutdown transient in the bag)"
 stop feed_recorder || die "feed_recorder did not stop cleanly"
 stop feed_controller || die "feed_controller did not stop cleanly"
 stop feed_plant_sim || die "feed_plant_sim did not stop cleanly"

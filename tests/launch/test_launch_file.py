@@ -10,7 +10,7 @@ ros2 launch. They check what can be checked without it:
   and that each node keeps its default name (so params-file sections match);
 - the three nodes start and run with the command line launch_ros would give them with the
   default arguments (`--ros-args -r __node:=NAME -r __ns:=NS --params-file FILE --params-file
-  <the dict parameters, as a /** params file>`), answer their parameter services, and exit 0 on
+  <the dict parameters, as a params file keyed by the node's name>`), answer their parameter services, and exit 0 on
   SIGINT: this emulates the launch, on a private ROS_DOMAIN_ID;
 - every params file parses, names only known nodes, and validates against both nodes' own
   parameter tables (`feed_sim --params-file F --duration 0.1` exits 0; unknown names, wrong
@@ -177,9 +177,11 @@ def test_nodes_run_with_the_command_lines_launch_would_give(tmp_path, namespace)
         for exe, name, keys, _ in launch_nodes():
             values = dict(DEFAULT_DICT_VALUES, output=str(bag))
             assert set(keys) <= set(values), f'{name}: the test does not know the default of {set(keys) - set(values)}'
-            # launch_ros writes dict parameters to a temporary params file under '/**'.
+            # launch_ros writes dict parameters to a temporary params file keyed by the node's
+            # fully qualified name (name and namespace are both given), then passes the files in order.
             dict_file = tmp_path / f'{name}.dict.yaml'
-            dict_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': {k: values[k] for k in keys}}}))
+            fq_name = f'{namespace}/{name}' if namespace else f'/{name}'
+            dict_file.write_text(yaml.safe_dump({fq_name: {'ros__parameters': {k: values[k] for k in keys}}}))
             cmd = [str(need_bin(exe)), '--ros-args', '-r', f'__node:={name}']
             if namespace:
                 cmd += ['-r', f'__ns:={namespace}']
