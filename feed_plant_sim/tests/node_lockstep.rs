@@ -130,9 +130,12 @@ async fn lockstep_matches_the_direct_loop_bit_for_bit() {
     }
     assert!(direct[STEPS as usize] > 0.5 * REFERENCE_M, "the loop should move the axis: {}", direct[STEPS as usize]);
 
-    // /clock: 0, then one period per answered sample, never backwards, ending at STEPS periods.
+    // /clock: 0, then one period per answered sample (a resend repeats the current time), never
+    // backwards, ending at STEPS periods. (The keep-last-1 writer may drop a value on a loaded
+    // machine, so gaps are allowed; the test answers each sample only after its /clock came.)
     assert!(!clocks.is_empty());
-    assert!(clocks.windows(2).all(|w| w[1] > w[0]), "/clock not strictly increasing: {clocks:?}");
+    assert!(clocks.windows(2).all(|w| w[1] >= w[0]), "/clock went backwards: {clocks:?}");
+    assert!(clocks.windows(2).any(|w| w[1] == w[0]), "the resend should repeat /clock t_k: {clocks:?}");
     assert!(clocks.iter().all(|c| c % PERIOD_NS == 0));
     assert_eq!(*clocks.last().unwrap(), STEPS * PERIOD_NS);
     assert!(clocks.len() as i64 >= STEPS / 2, "only {} /clock messages", clocks.len());

@@ -4,7 +4,8 @@
 //! `header.stamp` equals t_k (others are ignored), applies it, steps one period, publishes /clock
 //! t_{k+1}, then sample k+1: per step `y = plant.measured_position_m(); u = controller(y at t_k);
 //! plant.step(u)`, the order `feed_sim::ClosedLoop::step` takes, so both runs are bit-identical.
-//! When the answer has not come within `lockstep_resend_s`, the same sample is published again.
+//! When the answer has not come within `lockstep_resend_s`, /clock t_k and the same sample are
+//! published again.
 
 use super::stats::{Histogram, RunStats};
 use super::{check_command, config_of, joint_state, log_refusal, Endpoints, Settings, COMMAND_TOPIC, JOINT_STATES_TOPIC};
@@ -16,6 +17,8 @@ use tokio::sync::watch;
 
 /// How often the node says what it is waiting for before the first sample.
 const WAIT_LOG_EVERY: Duration = Duration::from_secs(2);
+/// Re-sends of the final sample before the node stops without its answer.
+const FINAL_RESENDS: u32 = 3;
 
 enum Waited {
     Ready,
@@ -101,6 +104,7 @@ pub async fn run(
     let started = Instant::now();
     let mut k: u64 = 0;
     let mut ignored: u64 = 0;
+    let mut wall_at_end: Option<Duration> = None;
     publish_clock(0);
     'run: loop {
         // Accepted parameter changes take effect here, between two periods.
@@ -115,25 +119,16 @@ pub async fn run(
         let t_k = k as i64 * period_ns;
         let y = plant.measured_position_m();
         publish_sample(t_k, y);
-        if steps.is_some_and(|n| k >= n) {
-            // Done. Exiting at once can lose the last /clock and sample still in the writers'
-            // queues: linger until the controller answers the final sample (proof that it got
-            // there), at most one resend interval. That answer is not applied.
-            let answered = async {
-                while let Some(msg) = commands.next().await {
-                    if matches!(msg, Ok((ref c, _)) if c.header.stamp.to_nanos() == t_k) {
-                        return;
-                    }
-                }
-            };
-            tokio::select! {
-                _ = tokio::time::timeout(resend, answered) => {}
-                Ok(()) = stop.changed() => {}
-            }
-            break;
+        // The final sample is waited for like any other (and re-sent), but its answer is not
+        // applied: exiting at once could lose the last /clock and sample still in the writers'
+        // queues, and the answer proves they arrived. A controller that has gone gets
+        // FINAL_RESENDS tries.
+        let last = steps.is_some_and(|n| k >= n);
+        if last && wall_at_end.is_none() {
+            wall_at_end = Some(started.elapsed());
         }
         let mut sent = Instant::now();
-        let mut resent = false;
+        let mut resent = 0u32;
         let u = loop {
             tokio::select! {
                 biased;
@@ -151,6 +146,7 @@ pub async fn run(
                             continue;
                         }
                         match check_command(&cmd) {
+                            Ok(_) if last => break 'run,
                             Ok((_, u)) => {
                                 latency.record(sent.elapsed().as_nanos() as i64);
                                 stats.commands_received += 1;
@@ -169,10 +165,14 @@ pub async fn run(
                     None => return Err(format!("the {COMMAND_TOPIC} subscription ended")),
                 },
                 _ = tokio::time::sleep_until((sent + resend).into()) => {
-                    if !resent {
-                        resent = true;
+                    if last && resent >= FINAL_RESENDS {
+                        log.info(&format!("no answer to the final sample (t = {t_k} ns): stopping anyway"));
+                        break 'run;
+                    }
+                    if resent == 0 && !last {
                         stats.missed_cycles += 1;
                     }
+                    resent += 1;
                     stats.resends += 1;
                     if stats.resends.is_power_of_two() {
                         log.info(&format!(
@@ -180,6 +180,8 @@ pub async fn run(
                             resend.as_secs_f64(), stats.resends
                         ));
                     }
+                    // /clock too (same time, never backwards): a sim-time controller may wait for it.
+                    publish_clock(t_k);
                     publish_sample(t_k, y);
                     sent = Instant::now();
                 },
@@ -190,7 +192,7 @@ pub async fn run(
         stats.cycles = k;
         publish_clock(k as i64 * period_ns);
     }
-    let wall_s = started.elapsed().as_secs_f64();
+    let wall_s = wall_at_end.unwrap_or_else(|| started.elapsed()).as_secs_f64();
     stats.plant_time_s = plant.state().time_s;
     stats.latency_s = latency.summary();
     stats.wall_time_s = wall_s;

@@ -118,11 +118,13 @@ impl SampleRing {
 }
 
 /// CLOCK_MONOTONIC in nanoseconds.
+// time_t and c_long are 32 bits on some targets: the conversions are not useless there.
+#[allow(clippy::useless_conversion)]
 pub fn monotonic_ns() -> i64 {
     let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: ts is a valid timespec to write into; CLOCK_MONOTONIC always exists on Linux.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as i64 * 1_000_000_000 + ts.tv_nsec as i64
+    i64::from(ts.tv_sec) * 1_000_000_000 + i64::from(ts.tv_nsec)
 }
 
 /// Sleeps until monotonic time `deadline_ns` (absolute, immune to drift), retrying on signals.
