@@ -52,7 +52,24 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn cpu_seconds_of(pid: u32) -> f64 {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("/proc/<pid>/stat");
+    cpu_seconds_in(&format!("/proc/{pid}/stat"))
+}
+
+/// CPU seconds per thread of `pid`, by thread name.
+fn threads_of(pid: u32) -> std::collections::BTreeMap<String, f64> {
+    let mut out = std::collections::BTreeMap::new();
+    for t in std::fs::read_dir(format!("/proc/{pid}/task")).into_iter().flatten().flatten() {
+        let comm = std::fs::read_to_string(t.path().join("comm")).unwrap_or_default().trim().to_string();
+        let stat = t.path().join("stat");
+        if stat.exists() {
+            *out.entry(comm).or_insert(0.0) += cpu_seconds_in(stat.to_str().unwrap());
+        }
+    }
+    out
+}
+
+fn cpu_seconds_in(path: &str) -> f64 {
+    let stat = std::fs::read_to_string(path).expect("/proc/<pid>/stat");
     // Fields after the parenthesised command name: state is field 3; utime 14, stime 15.
     let rest = &stat[stat.rfind(')').unwrap() + 2..];
     let f: Vec<&str> = rest.split_whitespace().collect();
@@ -93,7 +110,7 @@ fn writer_path(n: u64) {
     let cpu0 = rusage(libc::RUSAGE_SELF);
     let start = Instant::now();
     let writer = spawn_writer(w, rx, Duration::from_secs(1));
-    let t0 = 1_700_000_000_000_000_000u64;
+    let t0 = feed_bag::recorder::now_ns();
     for k in 0..n {
         let topic = (k % 3) as usize;
         let payload = &payloads[topic][((k / 3) % 1000) as usize];
@@ -159,10 +176,12 @@ async fn node_cpu(seconds: u64) {
     let total = warmup + 1000 * seconds;
     let (mut before, mut self_before, mut wall) = (0.0, 0.0, Instant::now());
     let mut failed = 0u64;
+    let mut threads_before = Default::default();
     for k in 0..total {
         tick.tick().await;
         if k == warmup {
             before = cpu_seconds_of(child.id());
+            threads_before = threads_of(child.id());
             self_before = rusage(libc::RUSAGE_SELF);
             wall = Instant::now();
         }
@@ -171,6 +190,7 @@ async fn node_cpu(seconds: u64) {
         failed += p3.publish(cs(k)).is_err() as u64;
     }
     let after = cpu_seconds_of(child.id());
+    let threads_after = threads_of(child.id());
     let self_after = rusage(libc::RUSAGE_SELF);
     let wall = wall.elapsed().as_secs_f64();
 
@@ -198,6 +218,19 @@ async fn node_cpu(seconds: u64) {
         after - before,
         (self_after - self_before) / wall * 100.0
     );
+    let mut per_thread: Vec<(String, f64)> = threads_after
+        .iter()
+        .map(|(n, a)| (n.clone(), a - threads_before.get(n).copied().unwrap_or(0.0)))
+        .filter(|(_, d)| *d > 0.0)
+        .collect();
+    per_thread.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let shares: Vec<String> = per_thread.iter().map(|(n, d)| format!("{n} {:.2} %", d / wall * 100.0)).collect();
+    println!("  by thread: {}", shares.join(", "));
+    let mut load = String::new();
+    if let Ok(l) = std::fs::read_to_string("/proc/loadavg") {
+        load = l.split_whitespace().take(3).collect::<Vec<_>>().join(" ");
+    }
+    println!("  load average during the run: {load} on {} CPUs", std::thread::available_parallelism().map_or(0, |n| n.get()));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

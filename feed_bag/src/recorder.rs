@@ -25,7 +25,7 @@ use serde::de::{Deserialize, Deserializer, SeqAccess, Visitor};
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// The parameter table of the `feed_recorder` node. Every row is read at start-up only.
 pub static PARAMS: ParamTable = ParamTable {
@@ -372,25 +372,24 @@ pub fn spawn_writer(
 }
 
 fn write_loop(mut writer: BagWriter, rx: mpsc::Receiver<Item>, chunk_max: Duration) -> Result<BagMetadata, BagError> {
-    let max_ns = u64::try_from(chunk_max.as_nanos()).unwrap_or(u64::MAX);
-    // Log time of the first message of the open chunk, as far as this loop knows. The writer
-    // may close chunks earlier (size, split); flushing a closed chunk again does nothing.
-    let mut chunk_first: Option<u64> = None;
+    // When the open chunk got its first message, on the monotonic clock (log times may come
+    // from another clock). The writer may close chunks earlier by itself (log-time span, size,
+    // split); flushing an already closed chunk again does nothing.
+    let mut chunk_opened: Option<Instant> = None;
     loop {
-        let item = match chunk_first {
+        let item = match chunk_opened {
             None => match rx.recv() {
                 Ok(i) => i,
                 Err(_) => break,
             },
-            Some(first) => {
-                let due = first.saturating_add(max_ns);
-                let now = now_ns();
-                if now >= due {
+            Some(opened) => {
+                let left = chunk_max.saturating_sub(opened.elapsed());
+                if left.is_zero() {
                     writer.flush()?;
-                    chunk_first = None;
+                    chunk_opened = None;
                     continue;
                 }
-                match rx.recv_timeout(Duration::from_nanos(due - now)) {
+                match rx.recv_timeout(left) {
                     Ok(i) => i,
                     Err(mpsc::RecvTimeoutError::Timeout) => continue,
                     Err(mpsc::RecvTimeoutError::Disconnected) => break,
@@ -398,8 +397,8 @@ fn write_loop(mut writer: BagWriter, rx: mpsc::Receiver<Item>, chunk_max: Durati
             }
         };
         writer.write(item.topic, item.log_time_ns, &item.data)?;
-        if chunk_first.is_none() {
-            chunk_first = Some(item.log_time_ns);
+        if chunk_opened.is_none() {
+            chunk_opened = Some(Instant::now());
         }
     }
     writer.finish()
@@ -533,22 +532,34 @@ pub async fn run(argv: impl IntoIterator<Item = String>) -> Result<Recording, Re
     logger.info(&format!("recording {} into {}", names.join(", "), dir.display()));
 
     // Record until a signal, or until the writer stops on its own (an I/O error).
-    let writer_done = async {
-        while !writer_thread.is_finished() {
-            tokio::time::sleep(Duration::from_millis(200)).await;
+    let mut writer_join = tokio::task::spawn_blocking(move || writer_thread.join());
+    let early = tokio::select! {
+        sig = &mut shutdown => {
+            logger.info(&format!("{sig:?}: finishing {}", dir.display()));
+            None
+        }
+        joined = &mut writer_join => {
+            logger.error("the bag writer stopped");
+            Some(joined)
         }
     };
-    tokio::select! {
-        sig = &mut shutdown => logger.info(&format!("{sig:?}: finishing {}", dir.display())),
-        _ = writer_done => logger.error("the bag writer stopped"),
-    }
     let _ = stop_tx.send(true);
     let mut receive_errors = Vec::new();
     for (name, t) in tasks {
         let n = t.await.unwrap_or(0);
+        if n > 0 {
+            logger.warn(&format!("{name}: {n} sample(s) could not be taken"));
+        }
         receive_errors.push((name, n));
     }
-    let metadata = writer_thread.join().map_err(|_| RecorderError::WriterPanicked)??;
+    let joined = match early {
+        Some(j) => j,
+        None => writer_join.await,
+    };
+    let metadata = match joined {
+        Ok(Ok(result)) => result?,
+        _ => return Err(RecorderError::WriterPanicked),
+    };
     println!(
         "saved {} ({} messages on {} topics, {} file(s))",
         dir.display(),

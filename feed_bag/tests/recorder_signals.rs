@@ -358,6 +358,7 @@ async fn sigkill_loses_at_most_the_last_chunk_and_repair_restores_the_rest() {
         let got = ks.len() as u64;
         assert!(got <= published[i] && published[i] - got <= max_lost, "{t}: {got} readable of {} published", published[i]);
         assert_eq!(ks, (0..got).collect::<Vec<_>>(), "{t}: the readable part is the first {got} messages, in order");
+        eprintln!("{t}: killed after {} published, {got} readable before repair", published[i]);
     }
 
     let out = Command::new(env!("CARGO_BIN_EXE_feed_bag")).arg("repair").arg(&bag).output().unwrap();
