@@ -1,7 +1,7 @@
 //! What feed_recorder costs.
 //!
 //! 1. Writer path, no DDS: the recorder's own receive-side capture (`RawCdr` from a CDR
-//!    payload) → channel → writer thread (`recorder::spawn_writer`) → zstd bag, as fast as it
+//!    payload) → batches of 30 → channel → writer thread (`recorder::spawn_writer`) → zstd bag, as fast as it
 //!    goes, on the 3 loop topics with real messages. Prints messages/s.
 //! 2. The feed_recorder binary recording a 1 kHz loop of 3 topics published from this process
 //!    (ROS_DOMAIN_ID 86): its CPU time from /proc/<pid>/stat before/after the measured window,
@@ -111,11 +111,16 @@ fn writer_path(n: u64) {
     let start = Instant::now();
     let writer = spawn_writer(w, rx, Duration::from_secs(1));
     let t0 = feed_bag::recorder::now_ns();
+    // Batches of 30, as the node's receive task sends them at 1 kHz x 3 topics every 10 ms.
+    let mut batch = Vec::with_capacity(30);
     for k in 0..n {
         let topic = (k % 3) as usize;
         let payload = &payloads[topic][((k / 3) % 1000) as usize];
         let (raw, _) = cdr_encoding::from_bytes::<RawCdr, LittleEndian>(payload).expect("capture");
-        tx.send(Item { topic: ids[topic], log_time_ns: t0 + k * 333_333, data: raw.0 }).expect("writer alive");
+        batch.push(Item { topic: ids[topic], log_time_ns: t0 + k * 333_333, data: raw.0 });
+        if batch.len() == 30 || k + 1 == n {
+            tx.send(std::mem::replace(&mut batch, Vec::with_capacity(30))).expect("writer alive");
+        }
     }
     drop(tx);
     let meta = writer.join().expect("writer thread").expect("bag finished");

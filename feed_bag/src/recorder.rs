@@ -2,13 +2,14 @@
 //! without decoding and re-encoding them, into a rosbag2-compatible bag.
 //!
 //! Layout of the running node:
-//! - one tokio task per topic takes samples from its subscription (reliable, keep-last
-//!   [`SUBSCRIPTION_DEPTH`]) and sends `(topic, receive time, bytes)` into an unbounded channel,
-//!   so receiving never waits for the disk;
+//! - one subscription per topic (reliable, keep-last [`SUBSCRIPTION_DEPTH`]); one tokio task
+//!   takes what every subscription holds each [`RECEIVE_PERIOD`] and sends the batch of
+//!   `(topic, receive time, bytes)` into an unbounded channel, so receiving never waits for
+//!   the disk;
 //! - one writer thread ([`spawn_writer`]) owns the [`BagWriter`]; it closes a chunk once it spans
 //!   `chunk_max_duration_s` of log time, and also when the topics go quiet that long, so a
 //!   SIGKILL loses at most the last chunk (`feed_bag repair BAG` restores the rest);
-//! - SIGINT/SIGTERM: every task takes what DDS still holds, the writer drains the channel,
+//! - SIGINT/SIGTERM: the task takes what DDS still holds, the writer drains the channel,
 //!   writes the summary and metadata.yaml, and the node prints the bag's path.
 //!
 //! Log time is the receive time RustDDS stamps on each sample (system clock, ns since the
@@ -356,13 +357,13 @@ pub fn now_ns() -> u64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
 }
 
-/// Runs `writer` on a thread of its own: every [`Item`] from `rx` is written; a chunk still
+/// Runs `writer` on a thread of its own: every batch of [`Item`]s from `rx` is written; a chunk still
 /// open `chunk_max_duration` after its first message is closed even if nothing else arrives.
 /// When every sender is gone the bag is finished (summary, metadata.yaml) and its metadata
 /// returned. A write error ends the thread (dropping `rx`, so senders see it).
 pub fn spawn_writer(
     writer: BagWriter,
-    rx: mpsc::Receiver<Item>,
+    rx: mpsc::Receiver<Vec<Item>>,
     chunk_max_duration: Duration,
 ) -> std::thread::JoinHandle<Result<BagMetadata, BagError>> {
     std::thread::Builder::new()
@@ -371,13 +372,13 @@ pub fn spawn_writer(
         .expect("spawn the bag writer thread")
 }
 
-fn write_loop(mut writer: BagWriter, rx: mpsc::Receiver<Item>, chunk_max: Duration) -> Result<BagMetadata, BagError> {
+fn write_loop(mut writer: BagWriter, rx: mpsc::Receiver<Vec<Item>>, chunk_max: Duration) -> Result<BagMetadata, BagError> {
     // When the open chunk got its first message, on the monotonic clock (log times may come
     // from another clock). The writer may close chunks earlier by itself (log-time span, size,
     // split); flushing an already closed chunk again does nothing.
     let mut chunk_opened: Option<Instant> = None;
     loop {
-        let item = match chunk_opened {
+        let batch = match chunk_opened {
             None => match rx.recv() {
                 Ok(i) => i,
                 Err(_) => break,
@@ -396,8 +397,10 @@ fn write_loop(mut writer: BagWriter, rx: mpsc::Receiver<Item>, chunk_max: Durati
                 }
             }
         };
-        writer.write(item.topic, item.log_time_ns, &item.data)?;
-        if chunk_opened.is_none() {
+        for item in &batch {
+            writer.write(item.topic, item.log_time_ns, &item.data)?;
+        }
+        if chunk_opened.is_none() && !batch.is_empty() {
             chunk_opened = Some(Instant::now());
         }
     }
@@ -419,60 +422,64 @@ struct Receiver {
     subscription: feed_ros::Subscription<RawCdr>,
 }
 
-/// Takes samples until `stop` flips, then what DDS still holds; returns the number of samples
-/// that could not be taken.
+/// How often the receive task takes what arrived. Samples carry RustDDS's receive time, so
+/// batching does not move log times; at 1 kHz a topic holds 10 samples per period, far below
+/// [`SUBSCRIPTION_DEPTH`]. Waking per sample (async streams) cost several times more CPU: one
+/// cross-thread waker hand-over and one channel wake-up per message.
+pub const RECEIVE_PERIOD: Duration = Duration::from_millis(10);
+
+/// Every [`RECEIVE_PERIOD`] takes all samples of every subscription and sends them to the
+/// writer as one batch; once `stop` flips, takes what DDS still holds and returns the number of
+/// samples per topic that could not be taken.
 async fn receive(
-    r: Receiver,
-    tx: mpsc::Sender<Item>,
+    receivers: Vec<Receiver>,
+    tx: mpsc::Sender<Vec<Item>>,
     mut stop: tokio::sync::watch::Receiver<bool>,
     logger: feed_ros::Logger,
-) -> u64 {
-    use futures::StreamExt;
-    let mut errors = 0u64;
-    let mut on_error = |e: &dyn std::fmt::Display| {
-        errors += 1;
-        if errors.is_power_of_two() {
-            logger.warn(&format!("{}: cannot take a sample ({errors} so far): {e}", r.name));
-        }
-    };
-    let send = |raw: RawCdr, info: &ros2_client::MessageInfo| {
-        let log_time_ns = info
-            .received_timestamp()
-            .map(|t| t.to_nanos())
-            .filter(|t| *t > 0)
-            .map_or_else(now_ns, |t| t as u64);
-        tx.send(Item { topic: r.id, log_time_ns, data: raw.0 }).is_ok()
-    };
-    {
-        let stream = r.subscription.async_stream();
-        futures::pin_mut!(stream);
-        loop {
-            tokio::select! {
-                biased;
-                _ = stop.changed() => break,
-                m = stream.next() => match m {
-                    Some(Ok((raw, info))) => if !send(raw, &info) { return errors },
-                    Some(Err(e)) => on_error(&e),
-                    None => break,
-                },
-            }
-        }
-    }
+) -> Vec<(String, u64)> {
+    let mut errors = vec![0u64; receivers.len()];
+    let mut tick = tokio::time::interval(RECEIVE_PERIOD);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut batch: Vec<Item> = Vec::new();
     loop {
-        match r.subscription.take() {
-            Ok(Some((raw, info))) => {
-                if !send(raw, &info) {
-                    break;
+        let stopping = tokio::select! {
+            biased;
+            _ = stop.changed() => true,
+            _ = tick.tick() => false,
+        };
+        for (i, r) in receivers.iter().enumerate() {
+            loop {
+                match r.subscription.take() {
+                    Ok(Some((raw, info))) => {
+                        let log_time_ns = info
+                            .received_timestamp()
+                            .map(|t| t.to_nanos())
+                            .filter(|t| *t > 0)
+                            .map_or_else(now_ns, |t| t as u64);
+                        batch.push(Item { topic: r.id, log_time_ns, data: raw.0 });
+                    }
+                    Ok(None) => break,
+                    Err(e) => {
+                        errors[i] += 1;
+                        if errors[i].is_power_of_two() {
+                            logger.warn(&format!("{}: cannot take a sample ({} so far): {e}", r.name, errors[i]));
+                        }
+                        break;
+                    }
                 }
             }
-            Ok(None) => break,
-            Err(e) => {
-                on_error(&e);
-                break;
+        }
+        if !batch.is_empty() {
+            let cap = batch.len().max(16);
+            if tx.send(std::mem::replace(&mut batch, Vec::with_capacity(cap))).is_err() {
+                break; // the writer stopped; run() reports why
             }
         }
+        if stopping {
+            break;
+        }
     }
-    errors
+    receivers.into_iter().zip(errors).map(|(r, e)| (r.name, e)).collect()
 }
 
 /// The node: parameters and names through [`feed_ros::NodeShell`], then records until SIGINT
@@ -516,17 +523,10 @@ pub async fn run(argv: impl IntoIterator<Item = String>) -> Result<Recording, Re
         receivers.push(Receiver { name: full.clone(), id, subscription });
     }
 
-    let (tx, rx) = mpsc::channel::<Item>();
+    let (tx, rx) = mpsc::channel::<Vec<Item>>();
     let writer_thread = spawn_writer(writer, rx, config.options.chunk_max_duration);
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
-    let tasks: Vec<_> = receivers
-        .into_iter()
-        .map(|r| {
-            let name = r.name.clone();
-            (name, tokio::spawn(receive(r, tx.clone(), stop_rx.clone(), logger.clone())))
-        })
-        .collect();
-    drop(tx);
+    let task = tokio::spawn(receive(receivers, tx, stop_rx, logger.clone()));
     let names: Vec<&str> = resolved.iter().map(|(_, f)| f.as_str()).collect();
     println!("recording {} ({} topics)", dir.display(), names.len());
     logger.info(&format!("recording {} into {}", names.join(", "), dir.display()));
@@ -544,13 +544,11 @@ pub async fn run(argv: impl IntoIterator<Item = String>) -> Result<Recording, Re
         }
     };
     let _ = stop_tx.send(true);
-    let mut receive_errors = Vec::new();
-    for (name, t) in tasks {
-        let n = t.await.unwrap_or(0);
-        if n > 0 {
+    let receive_errors = task.await.unwrap_or_default();
+    for (name, n) in &receive_errors {
+        if *n > 0 {
             logger.warn(&format!("{name}: {n} sample(s) could not be taken"));
         }
-        receive_errors.push((name, n));
     }
     let joined = match early {
         Some(j) => j,
