@@ -192,7 +192,7 @@ fn check_name_syntax(name: &str) -> Result<(), String> {
     if let Some(c) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '~'))) {
         return Err(format!("'{c}' is not allowed in a topic name (use letters, digits, _ and /)"));
     }
-    if name.contains("//") || (name.ends_with('/') && name != "/") || name == "/" {
+    if name.contains("//") || name.ends_with('/') {
         return Err("a topic name has no empty segments and does not end in '/'".into());
     }
     Ok(())
@@ -570,9 +570,8 @@ pub async fn run(argv: impl IntoIterator<Item = String>) -> Result<Recording, Re
 
 /// `pkg/msg/Type` → (`pkg`, `Type`).
 fn split_type(type_name: &'static str) -> (&'static str, &'static str) {
-    let mut parts = type_name.split('/');
-    let package = parts.next().unwrap_or("");
-    let ty = parts.last().unwrap_or("");
+    let package = type_name.split('/').next().unwrap_or("");
+    let ty = type_name.rsplit('/').next().unwrap_or("");
     (package, ty)
 }
 
