@@ -4,9 +4,10 @@
 #   launch_scripts/demo.sh [--domain N] [--pp-seconds S] [--mrac-seconds S]
 #
 # 1. cargo build --release (the whole workspace, into target/);
-# 2. on ROS_DOMAIN_ID = N (default 42; also FEED_DEMO_DOMAIN_ID=N) starts feed_plant_sim
-#    (realtime, 1 kHz, paper.yaml: the identified plant with friction), feed_controller
-#    (pole placement) and feed_recorder (bag bags/demo_<timestamp>);
+# 2. on ROS_DOMAIN_ID = N (default 42; also FEED_DEMO_DOMAIN_ID=N) starts feed_recorder (bag
+#    bags/demo_<timestamp>; first, so the bag holds the run from its first sample), then
+#    feed_plant_sim (realtime, 1 kHz, paper.yaml: the identified plant with friction) and
+#    feed_controller (pole placement);
 # 3. waits until the controller answers on its parameter service and publishes its state, sends the
 #    paper's reference (2 Hz sine, 50 mm amplitude), runs pole placement for 10 s, switches to MRAC
 #    through the parameter service (`feedctl param set /feed_controller controller mrac`), runs
@@ -15,7 +16,8 @@
 #    shutdown transient) and waits for each to exit;
 # 5. runs feed_report on the bag: metrics of each controller phase, plot bags/demo_<timestamp>.png.
 # Node logs go to bags/demo_<timestamp>.logs/; on any failure the script says what failed and
-# prints the tail of each log. Needs no ROS installation and no Python.
+# prints the tail of each log. Needs no ROS installation and no Python. Builds into target/ (or
+# wherever CARGO_TARGET_DIR points cargo). Takes ≈ 35 s after the build with the default phases.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
