@@ -1,6 +1,8 @@
-//! A live switch pole_placement → mrac through the controller's parameter service, with the plant in
-//! real time at 1 kHz on the paper sine: feed/command has no jump above 0.5 V around the switch, and
-//! feed/controller_state shows mrac from then on. Domain 12.
+//! A live switch pole_placement → mrac through the controller's parameter service, on the paper sine
+//! with the plant in lockstep at 1 kHz (exact stamps, so the check sees the switch and nothing else —
+//! a realtime plant that falls behind under load publishes catch-up bursts whose commands jump by
+//! volts with no switch at all): feed/command has no step-to-step jump above 0.5 V within ±0.25 s
+//! of the switch, and feed/controller_state shows mrac from then on. Domain 12.
 
 use feed_msgs::msg::{ControllerState, DriveCommand};
 use feed_system_tests::peer::Peer;
@@ -27,7 +29,7 @@ async fn live_switch_is_bumpless() {
     params.wait_for_services(&peer.node).await.unwrap();
     assert_eq!(params.get("controller").await, ParameterValue::String("pole_placement".into()));
 
-    let mut plant = rig::plant(DOMAIN, &dir, &[("mode", "realtime"), ("rate_hz", "1000.0"), ("duration_s", "30")]);
+    let mut plant = rig::plant(DOMAIN, &dir, &[("mode", "lockstep"), ("rate_hz", "1000.0"), ("duration_s", "600")]);
     // 2 s of pole placement (past the start-up transient), then the switch.
     states
         .wait_for(2000, Duration::from_secs(30))
@@ -87,6 +89,15 @@ async fn live_switch_is_bumpless() {
         switch_stamp as f64 * 1e-9,
         (worst_at - switch_stamp) as f64 * 1e-6
     );
+    let csv: String = cmds.iter().map(|(t, u)| format!("{},{u}\n", t - switch_stamp)).collect();
+    let csv_path = dir.join("commands_around_switch.csv");
+    std::fs::write(&csv_path, csv).unwrap();
+    let at = cmds.iter().position(|c| c.0 == worst_at).unwrap();
+    let context: Vec<String> = cmds[at.saturating_sub(5)..(at + 5).min(cmds.len())]
+        .iter()
+        .map(|(t, u)| format!("{:+.3} ms: {u:+.4} V", (t - switch_stamp) as f64 * 1e-6))
+        .collect();
+    eprintln!("around the largest change:\n  {}\n(all commands: {})", context.join("\n  "), csv_path.display());
     assert!(worst <= MAX_JUMP_V, "command jumped {worst} V at {} ns (switch at {switch_stamp} ns)", worst_at);
     controller.assert_running();
 }
