@@ -63,6 +63,11 @@ pub fn series_from_bag(path: &Path, namespace: Option<&str>, command_limit_v: f6
             commands.push((command.header.stamp.to_nanos(), message.log_time_ns));
         }
     }
+    // One writer's samples arrive in order, but a recorder that joins late can receive a reliable
+    // writer's queued history after the first live samples: the run is its cycles in stamp order,
+    // each once (a lockstep re-send repeats a stamp).
+    states.sort_by_key(|s| s.header.stamp.to_nanos());
+    states.dedup_by_key(|s| s.header.stamp.to_nanos());
     build_run(path, state_topic, &states, &joint_log_ns, &commands, command_limit_v)
 }
 

@@ -125,6 +125,25 @@ fn metrics_from_the_bag_equal_metrics_from_the_same_columns_live() {
 }
 
 #[test]
+fn states_received_out_of_order_or_twice_are_read_in_stamp_order_once() {
+    let dir = fresh_dir("bag_reordered");
+    let mut writer = BagWriter::create(&dir, BagOptions::default()).unwrap();
+    let state = writer.add_topic(topic::<ControllerState>("/feed/controller_state")).unwrap();
+    // A late-joining recorder: live samples 6..10 first, then the queued history 0..6, then a re-send.
+    let order = [6, 7, 8, 9, 0, 1, 2, 3, 4, 5, 9];
+    for (i, k) in order.into_iter().enumerate() {
+        writer.write(state, START_NS as u64 + i as u64 * 1_000_000, &to_cdr(&state_at(k))).unwrap();
+    }
+    writer.finish().unwrap();
+    let run = series_from_bag(&dir, None, 10.0).unwrap();
+    assert_eq!(run.series.len(), 10);
+    let expected: Vec<f64> = (0..10).map(|k| k as f64 * 1e-3).collect();
+    for (t, e) in run.series.time_s().iter().zip(&expected) {
+        assert!((t - e).abs() < 1e-12, "{t} vs {e}");
+    }
+}
+
+#[test]
 fn bag_without_controller_state_is_a_clear_error() {
     let dir = fresh_dir("bag_empty");
     let mut writer = BagWriter::create(&dir, BagOptions::default()).unwrap();
