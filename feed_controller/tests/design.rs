@@ -2,10 +2,10 @@
 //! (including the proof that its printed K and observer polynomial are misprints).
 
 use feed_controller::design::{
-    acker, c2d_zoh, characteristic_polynomial, controllability_matrix, controllability_rank, expm,
+    acker, c2d_zoh, characteristic_polynomial, controllability_matrix, controllability_rank,
     observer_gains, reference_gain, DesignError, PlantModel,
 };
-use nalgebra::{Complex, Matrix2, Matrix3, Matrix4, RowVector3, SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{Complex, Matrix2, Matrix3, RowVector3, SVector, Vector2, Vector3};
 
 /// SplitMix64: a tiny seeded generator, so the random systems are the same on every run.
 struct Rng(u64);
@@ -202,63 +202,8 @@ fn observer_error_obeys_the_designed_dynamics() {
     }
 }
 
-/// Taylor series of e^A with many terms (for small ‖A‖ an independent reference).
-fn expm_series<const S: usize>(a: &SMatrix<f64, S, S>) -> SMatrix<f64, S, S> {
-    let mut sum = SMatrix::<f64, S, S>::identity();
-    let mut term = SMatrix::<f64, S, S>::identity();
-    for k in 1..60 {
-        term = term * a / k as f64;
-        sum += term;
-    }
-    sum
-}
-
-#[test]
-fn expm_matches_series_analytic_results_and_group_properties() {
-    let mut rng = Rng(0x5EED_0003);
-    for _ in 0..100 {
-        let a = Matrix4::from_fn(|_, _| rng.next());
-        let e = expm(&a).unwrap();
-        assert!((e - expm_series(&a)).amax() < 1e-13 * e.amax());
-        // Large norms exercise the squaring phase: e^A · e^−A = I and e^{2A} = (e^A)².
-        let big = a * 20.0;
-        let (p, m) = (expm(&big).unwrap(), expm(&(-big)).unwrap());
-        let e2 = expm(&(big * 2.0)).unwrap();
-        assert!((e2 - p * p).amax() < 1e-9 * e2.amax());
-        let _ = m;
-        let small = a * 3.0;
-        let prod = expm(&small).unwrap() * expm(&(-small)).unwrap();
-        assert!((prod - Matrix4::identity()).amax() < 1e-10);
-    }
-    // Diagonal and nilpotent cases, exactly known.
-    let d = Matrix3::from_diagonal(&Vector3::new(-2.0, 0.5, 7.0));
-    let e = expm(&d).unwrap();
-    for (i, v) in [-2.0f64, 0.5, 7.0].iter().enumerate() {
-        assert!((e[(i, i)] - v.exp()).abs() < 1e-14 * v.exp(), "squaring costs a few ulps");
-    }
-    let n = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
-    assert!((expm(&(n * 3.0)).unwrap() - Matrix3::new(1.0, 3.0, 4.5, 0.0, 1.0, 3.0, 0.0, 0.0, 1.0)).amax() < 1e-14);
-    assert!(matches!(expm(&Matrix2::new(f64::NAN, 0.0, 0.0, 0.0)), Err(DesignError::NonFinite { .. })));
-}
-
-#[test]
-fn zoh_of_a_triple_integrator_and_a_first_order_lag_is_exact() {
-    // ẋ = N x + B u with N the shift: Φ = e^{N dt}, Γ = [dt³/6, dt²/2, dt]·b.
-    let n = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
-    let b = Vector3::new(0.0, 0.0, 2.0);
-    let dt = 0.01;
-    let (phi, gamma) = c2d_zoh::<3, 1, 4>(&n, &b, dt).unwrap();
-    assert!((phi - Matrix3::new(1.0, dt, dt * dt / 2.0, 0.0, 1.0, dt, 0.0, 0.0, 1.0)).amax() < 1e-16);
-    let want = Vector3::new(dt.powi(3) / 6.0, dt * dt / 2.0, dt) * 2.0;
-    assert!((gamma - want).amax() < 1e-18, "{gamma} vs {want}");
-    // ẋ = −a x + b u: Φ = e^{−a dt}, Γ = b (1 − e^{−a dt}) / a.
-    let (a, bb) = (-300.0, 7.0);
-    let (phi, gamma) = c2d_zoh::<1, 1, 2>(&SMatrix::<f64, 1, 1>::new(a), &SMatrix::<f64, 1, 1>::new(bb), 1e-3).unwrap();
-    let ea = (a * 1e-3f64).exp();
-    assert!((phi[0] - ea).abs() < 1e-15);
-    assert!((gamma[0] - bb * (1.0 - ea) / -a).abs() < 1e-15);
-    assert!(matches!(c2d_zoh::<1, 1, 2>(&SMatrix::<f64, 1, 1>::new(a), &SMatrix::<f64, 1, 1>::new(bb), 0.0), Err(DesignError::BadPeriod(_))));
-}
+// expm and the zero-/first-order holds on textbook systems: feed_lti/tests/discretisation.rs.
+// Here: the design re-exports on the paper's plant and observer.
 
 #[test]
 fn zoh_of_the_plant_matches_a_fine_integration() {
@@ -308,4 +253,13 @@ fn foh_is_exact_for_a_ramp_input_and_reduces_to_zoh_for_a_held_one() {
     assert!((foh - w).amax() < 1e-8 * w.amax(), "{foh} vs {w}");
     let zoh = phi_z * w0 + g_z * y0;
     assert!((zoh - w).amax() > 1e3 * (foh - w).amax(), "the hold matters for this input");
+}
+
+#[test]
+fn discretisation_errors_convert_into_design_errors() {
+    use feed_controller::design::LtiError;
+    let ss = PlantModel::PAPER.state_space();
+    let err: DesignError = c2d_zoh::<3, 1, 4>(&ss.a, &ss.b, 0.0).unwrap_err().into();
+    assert!(matches!(err, DesignError::Lti(LtiError::BadSampleTime { .. })), "{err}");
+    assert_eq!(err.to_string(), "sample period must be finite and > 0 s, got 0 s");
 }

@@ -9,14 +9,15 @@
 //! - [`placement`]: controllability, characteristic polynomials of pole sets, Ackermann's formula,
 //!   the reference gain for zero steady-state error.
 //! - [`observer`]: the reduced-order observer of Section 2.2 (Eq. 9–16).
-//! - [`discrete`]: the matrix exponential, zero- and first-order-hold discretisation.
+//! - [`discrete`]: the matrix exponential, zero- and first-order-hold discretisation (re-exported
+//!   from `feed_lti`).
 
 pub mod discrete;
 pub mod observer;
 pub mod placement;
 pub mod plant;
 
-pub use discrete::{c2d_foh, c2d_zoh, expm};
+pub use discrete::{c2d_foh, c2d_zoh, expm, LtiError};
 pub use observer::{observer_gains, ReducedObserver};
 pub use placement::{
     acker, characteristic_polynomial, controllability_matrix, controllability_rank, reference_gain,
@@ -40,8 +41,9 @@ pub enum DesignError {
     Zero { what: &'static str },
     #[error("{what} is singular, the design cannot be completed")]
     Singular { what: &'static str },
-    #[error("sample period must be finite and > 0 s, got {0} s")]
-    BadPeriod(f64),
+    /// The matrix exponential or a discretisation failed (bad sample period, non-finite matrix).
+    #[error(transparent)]
+    Lti(#[from] LtiError),
 }
 
 /// Checks that `value` is finite, naming it in the error.
