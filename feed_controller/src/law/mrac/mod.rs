@@ -72,6 +72,10 @@ pub enum MracConfigError {
     SamplePeriod(f64),
     #[error("the matching equation is singular for this plant and filter (the plant and Λ share a root?)")]
     SingularMatching,
+    /// A filter could not be discretised (only for a sample period or coefficient that the checks
+    /// above let through but the matrix exponential cannot take).
+    #[error("a filter cannot be discretised: {0}")]
+    Discretisation(#[from] feed_lti::LtiError),
 }
 
 /// The settings both structures share, checked once.
@@ -156,10 +160,10 @@ struct DerivativeFilter {
 }
 
 impl DerivativeFilter {
-    fn new(dt_s: f64) -> Self {
+    fn new(dt_s: f64) -> Result<Self, feed_lti::LtiError> {
         let p = DERIVATIVE_FILTER_POLE_RAD_S;
-        let filter = zoh::unity_dc_lowpass(zoh::poly_from_real_poles([p, p, p]), dt_s);
-        DerivativeFilter { filter, state: nalgebra::Vector3::zeros() }
+        let filter = zoh::unity_dc_lowpass(zoh::poly_from_real_poles([p, p, p]), dt_s)?;
+        Ok(DerivativeFilter { filter, state: nalgebra::Vector3::zeros() })
     }
 
     fn velocity_mm_s(&self) -> f64 {

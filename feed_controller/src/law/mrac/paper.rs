@@ -143,9 +143,9 @@ impl MracPaper {
     pub fn try_new(cfg: &MracPaperConfig, dt_s: f64) -> Result<MracPaper, MracConfigError> {
         cfg.validate()?;
         check_period(dt_s)?;
-        let model = unity_dc_lowpass([cfg.reference_model_a0, cfg.reference_model_a1], dt_s);
-        let lag = zoh(&Matrix1::new(-cfg.lambda), &Vector1::new(cfg.b_lambda), dt_s);
-        let l_inv = zoh(&Matrix1::new(-cfg.a), &Vector1::new(1.0), dt_s);
+        let model = unity_dc_lowpass([cfg.reference_model_a0, cfg.reference_model_a1], dt_s)?;
+        let lag = zoh(&Matrix1::new(-cfg.lambda), &Vector1::new(cfg.b_lambda), dt_s)?;
+        let l_inv = zoh(&Matrix1::new(-cfg.a), &Vector1::new(1.0), dt_s)?;
         let theta_initial = initial_theta::<THETA_LEN>(&cfg.theta_initial, cfg.theta_initial_len);
         Ok(MracPaper {
             dt_s,
@@ -162,7 +162,7 @@ impl MracPaper {
             l_inv,
             w_over_l: Vector4::zeros(),
             theta: Vector4::from(theta_initial),
-            derivatives: DerivativeFilter::new(dt_s),
+            derivatives: DerivativeFilter::new(dt_s)?,
             w: Vector4::zeros(),
             e0_mm: 0.0,
             y_mm: 0.0,

@@ -223,7 +223,7 @@ impl MracRd3 {
         check_period(dt_s)?;
         let pf = cfg.filter_pole;
         let [l0, l1] = poly_from_real_poles([pf, pf]);
-        let inv_lambda = zoh(&Matrix2::new(0.0, 1.0, -l0, -l1), &Vector2::new(0.0, 1.0), dt_s);
+        let inv_lambda = zoh(&Matrix2::new(0.0, 1.0, -l0, -l1), &Vector2::new(0.0, 1.0), dt_s)?;
         let theta_initial = initial_theta::<THETA_LEN>(&cfg.theta_initial, cfg.theta_initial_len);
         Ok(MracRd3 {
             dt_s,
@@ -235,7 +235,7 @@ impl MracRd3 {
             adaptation_enabled: cfg.adaptation_enabled,
             theta_initial,
             rho_initial: cfg.rho_initial,
-            wm: unity_dc_lowpass(cfg.wm_denominator(), dt_s),
+            wm: unity_dc_lowpass(cfg.wm_denominator(), dt_s)?,
             model_state: Vector3::zeros(),
             wm_bank: SMatrix::zeros(),
             inv_lambda,
@@ -243,7 +243,7 @@ impl MracRd3 {
             y_filter: Vector2::zeros(),
             theta: Vector6::from(theta_initial),
             rho: cfg.rho_initial,
-            derivatives: DerivativeFilter::new(dt_s),
+            derivatives: DerivativeFilter::new(dt_s)?,
             omega: Vector6::zeros(),
             phi: Vector6::zeros(),
             xi: 0.0,

@@ -41,7 +41,8 @@ impl TestPlant {
         let a = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -PLANT_A0, -PLANT_A1);
         let b = Vector3::new(0.0, 0.0, PLANT_GAIN);
         let substeps = if friction == Friction::Off { 1 } else { FRICTION_SUBSTEPS };
-        TestPlant { step: zoh(&a, &b, DT_S / substeps as f64), substeps, friction, x: Vector3::zeros() }
+        let step = zoh(&a, &b, DT_S / substeps as f64).expect("the identified plant discretises at any positive period");
+        TestPlant { step, substeps, friction, x: Vector3::zeros() }
     }
 
     fn friction_v(&self) -> f64 {

@@ -1,15 +1,13 @@
-//! Exact zero-order-hold discretisation of small fixed-size LTI filters, and the filter forms the
-//! two MRAC structures share.
+//! Exact discretisation of small fixed-size LTI filters for the two holds the MRAC laws need, and
+//! the filter forms the two MRAC structures share.
 //!
-//! Private to the MRAC laws: it runs once, at construction. `design::c2d_zoh` gives the
-//! zero-order hold only; the laws also need the triangle-hold term for sampled smooth signals
-//! (see [`Zoh`]), so the three integrals are computed together here by scaling and squaring,
-//! which needs no inverse of `A` (the Λ-filters and the test plant have poles at or near zero).
+//! Private to the MRAC laws: it runs once, at construction. The discretisation itself is
+//! [`feed_lti`]'s (Padé/Van Loan, no inverse of `A`, so the Λ-filters and the test plant with poles
+//! at or near zero are fine): [`feed_lti::c2d_zoh`] for the held input and [`feed_lti::c2d_foh`]'s
+//! ramp term for sampled smooth signals (see [`Zoh`]).
 
+use feed_lti::{c2d_foh, c2d_zoh, LtiError};
 use nalgebra::{SMatrix, SVector};
-
-/// Terms of the Taylor series of φ₁ after scaling: with ‖X‖ ≤ 1/4 the 18th term is below 1e-27.
-const PHI1_TAYLOR_TERMS: usize = 18;
 
 /// A filter `ẋ = A x + B v` discretised exactly for two holds of its input over a sample:
 /// - zero-order hold (the input is constant, as the applied command is):
@@ -38,42 +36,49 @@ impl<const N: usize> Zoh<N> {
     }
 }
 
+/// The filter orders the MRAC laws use, with the augmented sizes `feed_lti` needs
+/// (`N + 1` for the zero-order hold, `N + 2` for the first-order hold): stable Rust cannot write
+/// `N + 1` in a type, so each order is listed once here.
+pub(crate) trait Discretise<const N: usize>: Sized {
+    /// Exact discretisation of `ẋ = A x + B v` with sample period `dt_s`, for both holds.
+    fn discretise(a: &SMatrix<f64, N, N>, b: &SVector<f64, N>, dt_s: f64) -> Result<Self, LtiError>;
+}
+
+macro_rules! discretise_orders {
+    ($($n:literal => $zoh_size:literal, $foh_size:literal;)*) => {$(
+        impl Discretise<$n> for Zoh<$n> {
+            fn discretise(a: &SMatrix<f64, $n, $n>, b: &SVector<f64, $n>, dt_s: f64) -> Result<Self, LtiError> {
+                let (ad, bd) = c2d_zoh::<$n, 1, $zoh_size>(a, b, dt_s)?;
+                // c2d_foh: x[k+1] = Φ x[k] + Γ0 v[k] + Γ1 v[k+1] with Γ0 + Γ1 the held response
+                // and Γ1 = ∫₀^dt e^{A(dt−τ)} B τ/dt dτ. step_ramp writes the same update as
+                // bd·v[k] + slope·(v[k+1] − v[k]), so slope = Γ1 (and bd = Γ0 + Γ1, taken from
+                // c2d_zoh directly rather than as the difference and sum of two rounded terms).
+                let (_, _, ramp) = c2d_foh::<$n, 1, $foh_size>(a, b, dt_s)?;
+                Ok(Zoh { ad, bd, slope: ramp })
+            }
+        }
+    )*};
+}
+
+discretise_orders! {
+    1 => 2, 3;
+    2 => 3, 4;
+    3 => 4, 5;
+}
+
 /// Exact discretisation of `ẋ = A x + B u` with sample period `dt_s`, for both holds.
 ///
-/// With `E(h) = e^{Ah}`, `G0(h) = ∫₀^h e^{Aσ} dσ`, `G1(h) = ∫₀^h e^{Aσ}(h − σ) dσ`, the doubling
-/// rules `E(2h) = E²`, `G0(2h) = (I + E)·G0`, `G1(2h) = h·G0 + (I + E)·G1` (split the integral at
-/// h) take a short Taylor series at a small `h` up to `dt`.
+/// Errors: a non-positive or non-finite `dt_s`, or a non-finite `A` or `B` (the configuration
+/// checks reject those first).
 pub(crate) fn zoh<const N: usize>(
     a: &SMatrix<f64, N, N>,
     b: &SVector<f64, N>,
     dt_s: f64,
-) -> Zoh<N> {
-    // Scale h = dt/2^s down until ‖A h‖ ≤ 1/4 so the short Taylor series is exact to rounding.
-    let norm = (a * dt_s).norm();
-    let squarings = if norm > 0.25 { (norm / 0.25).log2().ceil() as i32 } else { 0 };
-    let mut h = dt_s / 2f64.powi(squarings);
-    let y = a * h;
-    let identity = SMatrix::<f64, N, N>::identity();
-    // φ1 = Σ Y^j/(j+1)!, φ2 = Σ Y^j/(j+2)!; G0 = h·φ1, G1 = h²·φ2, E = I + Y·φ1.
-    let mut term = identity;
-    let mut phi1 = identity;
-    let mut phi2 = identity * 0.5;
-    for j in 1..PHI1_TAYLOR_TERMS {
-        term = term * y / (j as f64 + 1.0); // Y^j/(j+1)!
-        phi1 += term;
-        phi2 += term / (j as f64 + 2.0);
-    }
-    let mut e = identity + y * phi1;
-    let mut g0 = phi1 * h;
-    let mut g1 = phi2 * (h * h);
-    for _ in 0..squarings {
-        let i_plus_e = identity + e;
-        g1 = g0 * h + i_plus_e * g1;
-        g0 = i_plus_e * g0;
-        e = e * e;
-        h *= 2.0;
-    }
-    Zoh { ad: e, bd: g0 * b, slope: g1 * b / dt_s }
+) -> Result<Zoh<N>, LtiError>
+where
+    Zoh<N>: Discretise<N>,
+{
+    Zoh::discretise(a, b, dt_s)
 }
 
 /// The unity-DC-gain low-pass `c₀ / (sᴺ + c_{N−1} s^{N−1} + … + c₀)` in phase-variable form
@@ -82,7 +87,10 @@ pub(crate) fn zoh<const N: usize>(
 /// acceleration, and a constant input `v` has the steady state `[v, 0, 0, …]`.
 ///
 /// `den` holds `[c₀, c₁, …, c_{N−1}]` (ascending powers, leading 1 implied).
-pub(crate) fn unity_dc_lowpass<const N: usize>(den: [f64; N], dt_s: f64) -> Zoh<N> {
+pub(crate) fn unity_dc_lowpass<const N: usize>(den: [f64; N], dt_s: f64) -> Result<Zoh<N>, LtiError>
+where
+    Zoh<N>: Discretise<N>,
+{
     let mut a = SMatrix::<f64, N, N>::zeros();
     for i in 0..N - 1 {
         a[(i, i + 1)] = 1.0;
@@ -116,10 +124,77 @@ mod tests {
     use super::*;
     use nalgebra::{Matrix1, Matrix2, Vector1, Vector2};
 
+    /// Relative agreement, entry by entry, with a floor for the exact zeros.
+    fn assert_close<const N: usize>(what: &str, new: &Zoh<N>, old: &Zoh<N>, tol: f64) {
+        let pairs = new.ad.iter().zip(old.ad.iter()).chain(new.bd.iter().zip(old.bd.iter()));
+        for (n, o) in pairs.chain(new.slope.iter().zip(old.slope.iter())) {
+            assert!((n - o).abs() <= tol * o.abs().max(1e-300), "{what}: {n:e} vs {o:e}\n{new:?}\n{old:?}");
+        }
+    }
+
+    #[test]
+    fn matches_the_previous_doubling_taylor_series() {
+        // (ad, bd, slope) as the previous implementation (a Taylor series of φ₁, φ₂ at dt/2^s,
+        // doubled back up) computed them, printed column-major. The mapping from c2d_foh
+        // (slope = Γ1, bd = Γ0 + Γ1 = c2d_zoh's Γ) reproduces them to rounding; the reference
+        // model Wm spans 1e-7 … 5e4 in one matrix, and there both are ≈ 1e-11 off a 50-digit
+        // reference.
+        let dt = 1e-3;
+        let a = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -35_284.37, -67.3);
+        let b = nalgebra::Vector3::new(0.0, 0.0, 7_021_589.65);
+        let plant_old = Zoh {
+            ad: nalgebra::Matrix3::from_column_slice(&[
+                1.0, 0.0, 0.0,
+                0.0009942270349107766, 0.9827974597103404, -33.9229436023015,
+                4.875399586176413e-7, 0.0009614155956958136, 0.9180941901200307,
+            ]),
+            bd: nalgebra::Vector3::new(0.0011488200560267044, 3.4233055273910584, 6750.665796086348),
+            slope: nalgebra::Vector3::new(0.0002883346886551575, 1.148820056026704, 3423.3055273910704),
+        };
+        assert_close("plant", &zoh(&a, &b, dt).unwrap(), &plant_old, 2e-14);
+
+        let (a1, a0, pm) = (600.0, 108_900.0, 1000.0);
+        let wm_old = Zoh {
+            ad: nalgebra::Matrix3::from_column_slice(&[
+                0.9876854266550849, -32.310864691092775, -48110.35300459653,
+                0.0009165081405859874, 0.7773532688922348, -345.49203314620195,
+                2.967021551064535e-7, 0.00044178469241798436, 0.07049776103072002,
+            ]),
+            bd: nalgebra::Vector3::new(0.01231457334603532, 32.31086469107891, 48110.353004560195),
+            slope: nalgebra::Vector3::new(0.003328397106094496, 12.31457334603157, 32310.864691171035),
+        };
+        assert_close("Wm", &unity_dc_lowpass([a0 * pm, a0 + a1 * pm, a1 + pm], dt).unwrap(), &wm_old, 1e-10);
+
+        let [l0, l1] = poly_from_real_poles([300.0, 300.0]);
+        let inv_lambda_old = Zoh {
+            ad: Matrix2::from_column_slice(&[0.9630636868862491, -66.67363986135601, 0.0007408182206817334, 0.5185727544772166]),
+            bd: Vector2::new(4.1040347904185866e-7, 0.0007408182206817271),
+            slope: Vector2::new(1.4377435436856043e-7, 0.00041040347904185647),
+        };
+        assert_close("1/Λ", &zoh(&Matrix2::new(0.0, 1.0, -l0, -l1), &Vector2::new(0.0, 1.0), dt).unwrap(), &inv_lambda_old, 2e-13);
+
+        let model_old = Zoh {
+            ad: Matrix2::from_column_slice(&[0.9553745619628392, -80.42121769548294, 0.0007384868475250957, 0.51228245344779]),
+            bd: Vector2::new(0.04462543803712942, 80.42121769548433),
+            slope: Vector2::new(0.01564297045212832, 44.62543803712992),
+        };
+        assert_close("M", &unity_dc_lowpass([a0, a1], dt).unwrap(), &model_old, 5e-14);
+
+        let lag_old = Zoh { ad: Matrix1::new(0.9900498337491681), bd: Vector1::new(0.009950166250831947), slope: Vector1::new(0.004983374916805357) };
+        assert_close("λ-lag", &zoh(&Matrix1::new(-10.0), &Vector1::new(10.0), dt).unwrap(), &lag_old, 1e-15);
+    }
+
+    #[test]
+    fn bad_periods_are_errors() {
+        for dt in [0.0, -1e-3, f64::NAN] {
+            assert!(matches!(zoh(&Matrix1::new(-1.0), &Vector1::new(1.0), dt), Err(LtiError::BadSampleTime { .. })));
+        }
+    }
+
     #[test]
     fn first_order_lag_matches_closed_form() {
         for (lambda, dt) in [(300.0, 1e-3), (10.0, 1e-3), (5000.0, 2e-3)] {
-            let d = zoh(&Matrix1::new(-lambda), &Vector1::new(10.0), dt);
+            let d = zoh(&Matrix1::new(-lambda), &Vector1::new(10.0), dt).unwrap();
             let e = (-lambda * dt).exp();
             assert!((d.ad[0] - e).abs() < 1e-15);
             assert!((d.bd[0] - 10.0 * (1.0 - e) / lambda).abs() < 1e-15);
@@ -132,7 +207,7 @@ mod tests {
     #[test]
     fn double_integrator_is_exact_despite_singular_a() {
         let dt = 0.37;
-        let d = zoh(&Matrix2::new(0.0, 1.0, 0.0, 0.0), &Vector2::new(0.0, 1.0), dt);
+        let d = zoh(&Matrix2::new(0.0, 1.0, 0.0, 0.0), &Vector2::new(0.0, 1.0), dt).unwrap();
         assert!((d.ad - Matrix2::new(1.0, dt, 0.0, 1.0)).norm() < 1e-14);
         assert!((d.bd - Vector2::new(dt * dt / 2.0, dt)).norm() < 1e-14);
         // A unit ramp input over one sample: velocity dt/2, position dt²/6.
@@ -142,7 +217,7 @@ mod tests {
     #[test]
     fn lowpass_has_unit_dc_gain_and_derivative_states() {
         // A constant input is a fixed point [v, 0, 0] of the discrete filter.
-        let f = unity_dc_lowpass(poly_from_real_poles([1000.0, 300.0, 300.0]), 1e-3);
+        let f = unity_dc_lowpass(poly_from_real_poles([1000.0, 300.0, 300.0]), 1e-3).unwrap();
         let x = SVector::<f64, 3>::new(2.5, 0.0, 0.0);
         let next = f.step_held(&x, 2.5);
         // The states span 1e0 (position) to 1e6 (acceleration) in scale: compare relatively.
@@ -151,10 +226,11 @@ mod tests {
 
     #[test]
     fn agrees_with_design_c2d_zoh_on_the_plant() {
-        // The position plant Gv(s)/s at 1 kHz: two independent algorithms (Padé/Van Loan there).
+        // The position plant Gv(s)/s at 1 kHz: the MRAC filters use the very c2d_zoh the design
+        // re-exports (feed_lti's; before, an independent doubling Taylor series here).
         let a = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -35_284.37, -67.3);
         let b = nalgebra::Vector3::new(0.0, 0.0, 7_021_589.65);
-        let mine = zoh(&a, &b, 1e-3);
+        let mine = zoh(&a, &b, 1e-3).unwrap();
         let (phi, gamma) = crate::design::c2d_zoh::<3, 1, 4>(&a, &b, 1e-3).unwrap();
         for i in 0..3 {
             for j in 0..3 {
