@@ -1,89 +1,28 @@
-//! Exact zero-order-hold discretisation of a linear system, through the matrix exponential.
+//! Exact zero-order-hold discretisation of the plant's linear part, through the matrix exponential.
 //!
 //! For ẋ = A x + B u with u held over [t, t + h], the exact discrete system is
 //! x⁺ = Ad x + Bd u with Ad = e^{A h} and Bd = ∫₀ʰ e^{A s} ds · B. Both come out of one exponential
 //! of the augmented matrix [[A h, B h], [0, 0]] (Van Loan), whose top row block is [Ad, Bd].
 //!
-//! The exponential uses scaling and squaring with a diagonal [6/6] Padé approximant: the matrix is
-//! halved until its 1-norm is ≤ 0.5, where the [6/6] Padé error is below 1e-16 relative, then squared
-//! back. Fixed-size nalgebra matrices: nothing allocates.
+//! The workspace's one implementation does the work: [`feed_lti::c2d_zoh`] and [`feed_lti::expm`]
+//! (scaling and squaring with a diagonal [6/6] Padé approximant; fixed-size nalgebra matrices,
+//! nothing allocates). This module keeps the plant's three-state form and the tests that check
+//! the exponential independently on the plant's own matrices.
 
-use nalgebra::{Const, DimMin, SMatrix, SVector};
+use nalgebra::{SMatrix, SVector};
 
-/// A discretisation that cannot be carried out.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-pub enum DiscretizeError {
-    #[error("the sample time must be positive and finite, got {h_s} s")]
-    BadSampleTime { h_s: f64 },
-    #[error("the continuous-time matrices contain a non-finite entry")]
-    NonFinite,
-    /// The Padé denominator could not be inverted (only possible for non-finite or absurd input).
-    #[error("the matrix exponential's Padé denominator is singular")]
-    SingularPade,
-}
-
-/// [6/6] Padé coefficients c_k = (2q−k)! q! / ((2q)! k! (q−k)!) for q = 6.
-const PADE6: [f64; 7] = [1.0, 0.5, 5.0 / 44.0, 1.0 / 66.0, 1.0 / 792.0, 1.0 / 15840.0, 1.0 / 665280.0];
-
-/// The 1-norm below which the [6/6] approximant is used unscaled.
-const PADE6_NORM_LIMIT: f64 = 0.5;
-
-fn norm_1<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
-    m.column_iter().map(|c| c.iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max)
-}
-
-/// e^M by scaling and squaring with a [6/6] Padé approximant.
-pub fn expm<const N: usize>(m: &SMatrix<f64, N, N>) -> Result<SMatrix<f64, N, N>, DiscretizeError>
-where
-    Const<N>: DimMin<Const<N>, Output = Const<N>>,
-{
-    if m.iter().any(|x| !x.is_finite()) {
-        return Err(DiscretizeError::NonFinite);
-    }
-    let norm = norm_1(m);
-    // Number of halvings that bring the norm under the Padé limit.
-    let squarings = if norm > PADE6_NORM_LIMIT { (norm / PADE6_NORM_LIMIT).log2().ceil() as i32 } else { 0 };
-    let x = m * 2f64.powi(-squarings);
-
-    // Numerator N(X) = Σ c_k X^k, denominator D(X) = Σ (−1)^k c_k X^k: even powers shared, odd flip.
-    let identity = SMatrix::<f64, N, N>::identity();
-    let mut even = identity * PADE6[0];
-    let mut odd = SMatrix::<f64, N, N>::zeros();
-    let mut power = identity;
-    for (k, c) in PADE6.iter().enumerate().skip(1) {
-        power *= x;
-        if k % 2 == 0 {
-            even += power * *c;
-        } else {
-            odd += power * *c;
-        }
-    }
-    let numerator = even + odd;
-    let denominator = even - odd;
-    let mut result = denominator.lu().solve(&numerator).ok_or(DiscretizeError::SingularPade)?;
-    for _ in 0..squarings {
-        result = result * result;
-    }
-    if result.iter().any(|x| !x.is_finite()) {
-        return Err(DiscretizeError::NonFinite);
-    }
-    Ok(result)
-}
+pub use feed_lti::{expm, LtiError};
 
 /// The exact ZOH discretisation (Ad, Bd) of ẋ = A x + B u over a hold of `h_s` seconds.
+///
+/// Errors: [`LtiError::BadSampleTime`] unless `h_s` is positive and finite,
+/// [`LtiError::NonFinite`] for a non-finite entry of `A` or `B`.
 pub fn zoh_discretize(
     a: &SMatrix<f64, 3, 3>,
     b: &SVector<f64, 3>,
     h_s: f64,
-) -> Result<(SMatrix<f64, 3, 3>, SVector<f64, 3>), DiscretizeError> {
-    if !(h_s.is_finite() && h_s > 0.0) {
-        return Err(DiscretizeError::BadSampleTime { h_s });
-    }
-    let mut augmented = SMatrix::<f64, 4, 4>::zeros();
-    augmented.fixed_view_mut::<3, 3>(0, 0).copy_from(&(a * h_s));
-    augmented.fixed_view_mut::<3, 1>(0, 3).copy_from(&(b * h_s));
-    let e = expm(&augmented)?;
-    Ok((e.fixed_view::<3, 3>(0, 0).into_owned(), e.fixed_view::<3, 1>(0, 3).into_owned()))
+) -> Result<(SMatrix<f64, 3, 3>, SVector<f64, 3>), LtiError> {
+    feed_lti::c2d_zoh::<3, 1, 4>(a, b, h_s)
 }
 
 #[cfg(test)]
@@ -151,10 +90,10 @@ mod tests {
         let a = plant_a(67.3, 35284.37);
         let b = SVector::<f64, 3>::new(0.0, 0.0, 1.0);
         for h in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
-            assert!(matches!(zoh_discretize(&a, &b, h), Err(DiscretizeError::BadSampleTime { .. })));
+            assert!(matches!(zoh_discretize(&a, &b, h), Err(LtiError::BadSampleTime { .. })));
         }
         let mut bad = a;
         bad[(2, 1)] = f64::NAN;
-        assert_eq!(zoh_discretize(&bad, &b, 1e-3), Err(DiscretizeError::NonFinite));
+        assert!(matches!(zoh_discretize(&bad, &b, 1e-3), Err(LtiError::NonFinite { .. })));
     }
 }

@@ -30,7 +30,7 @@ pub mod node;
 
 pub use config::{ConfigError, PlantConfig, PlantMode, PARAMS, PAPER_A0_PER_S2, PAPER_A1_PER_S, PAPER_B0_MM_PER_S3_V};
 
-use discretize::{zoh_discretize, DiscretizeError};
+use discretize::{zoh_discretize, LtiError};
 use friction::{Friction, FrictionPhase};
 use nalgebra::{SMatrix, SVector};
 use noise::GaussianNoise;
@@ -119,7 +119,7 @@ fn continuous_model(config: &PlantConfig) -> (Matrix3, f64) {
     (a, b0)
 }
 
-fn discretize(a: &Matrix3, b0: f64, h_s: f64) -> Result<DiscreteModel, DiscretizeError> {
+fn discretize(a: &Matrix3, b0: f64, h_s: f64) -> Result<DiscreteModel, LtiError> {
     // Discretise with a unit input column and scale afterwards: keeps the augmented matrix's norm
     // near that of A·h, so the small position entries keep their relative accuracy.
     let (ad, bd_unit) = zoh_discretize(a, &Vector3::new(0.0, 0.0, 1.0), h_s)?;
@@ -129,7 +129,7 @@ fn discretize(a: &Matrix3, b0: f64, h_s: f64) -> Result<DiscreteModel, Discretiz
 fn models(config: &PlantConfig) -> Result<(DiscreteModel, DiscreteModel), ConfigError> {
     let (a, b0) = continuous_model(config);
     let period_s = config.period_s();
-    let to_error = |e: DiscretizeError| ConfigError::Invalid {
+    let to_error = |e: LtiError| ConfigError::Invalid {
         name: "model.gain",
         reason: format!("the model cannot be discretised at rate_hz = {}: {e}", config.rate_hz),
     };
