@@ -99,7 +99,7 @@ fn solve<const N: usize>(m: &SMatrix<f64, N, N>, rhs: &SVector<f64, N>) -> Optio
     let mut a = *m;
     let mut x = *rhs;
     let scale = a.amax();
-    if !(scale > 0.0) || !scale.is_finite() {
+    if !scale.is_finite() || scale <= 0.0 {
         return None;
     }
     for k in 0..N {
