@@ -3,6 +3,7 @@
 //! concurrently).
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use feed_controller::params::ControllerConfig;
@@ -14,16 +15,28 @@ use feed_plant_sim::{Plant, PlantConfig};
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only the test's own thread counts: the harness's threads (output capture, the timeout
+    // reporter) may allocate meanwhile and are not the code under test.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -44,6 +57,8 @@ fn update_and_reconfigure_allocate_nothing_over_100k_steps() {
     set.set("mode", &Value::string("lockstep")).unwrap();
     let mut plant = Plant::new(&PlantConfig::from_params(&set).unwrap()).unwrap();
     let dt = pp.period_s;
+
+    COUNTING.with(|c| c.set(true));
 
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     let mut checksum = 0.0;

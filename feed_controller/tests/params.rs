@@ -24,9 +24,12 @@ fn configure_success_with_the_defaults() {
     assert_eq!(cfg.mrac_paper.lambda, 10.0);
     assert_eq!(cfg.mrac_paper.adaptation_gain, 0.3);
     assert_eq!(cfg.mrac_rd3.adaptation_gains, [0.2, 20.0, 20.0, 0.2, 0.2, 0.2]);
-    assert_eq!((cfg.mrac_rd3.rho_gain, cfg.mrac_rd3.rho_initial), (2.0, 0.03224));
+    // ρ(0) and θ(0) are the nominal model's matching parameters (mrac.rd3.warm_start_from_model), not
+    // the table's mrac.rd3.rho_initial, which applies only when warm start is off.
+    assert_eq!(cfg.mrac_rd3.rho_gain, 2.0);
+    assert!((cfg.mrac_rd3.rho_initial - 0.06448).abs() < 1e-5, "ρ* = kp/km, got {}", cfg.mrac_rd3.rho_initial);
     assert_eq!((cfg.mrac_rd3.filter_pole, cfg.mrac_rd3.model_pole), (300.0, 1000.0));
-    assert_eq!(cfg.mrac_rd3.theta_initial_len, 0);
+    assert_eq!(cfg.mrac_rd3.theta_initial_len, 6, "warm start from θ*");
     assert_eq!((cfg.stroke.min_m, cfg.stroke.max_m), (-0.1, 0.1));
     assert_eq!((cfg.measurement_timeout_s, cfg.bumpless_transfer_time_s), (0.1, 0.05));
     assert_eq!(cfg, ControllerConfig::paper_defaults());

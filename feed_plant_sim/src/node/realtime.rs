@@ -3,7 +3,12 @@
 //! A dedicated thread sleeps to absolute CLOCK_MONOTONIC deadlines (`t0 + k·period`, so errors do
 //! not accumulate), optionally spinning the last `spin_s`. Each period it takes the latest command
 //! from the [`CommandSlot`] (0 V once none came for `command_timeout_s`), steps the plant and
-//! publishes the measurement stamped with the node clock. The subscription task validates
+//! publishes the measurement stamped with its sampling instant: the node clock at the start plus
+//! k periods (with use_sim_time, the /clock time). A late wake-up therefore shows as latency, not
+//! as an irregular period the controller would have to absorb. When the thread wakes more than a
+//! period late it steps the plant through the periods it missed under the held command (the
+//! physics keeps real time) and publishes only the newest sample: a burst of samples microseconds
+//! apart would be answered by commands the plant could never apply. The subscription task validates
 //! commands, writes the slot and measures the round trip against the [`SampleRing`]. Nothing the
 //! thread does waits on the tokio side: logging goes through a bounded channel it never blocks on.
 
@@ -66,8 +71,8 @@ struct LoopThread {
 }
 
 impl LoopThread {
-    fn publish(&self, y: f64, publish_failures: &mut u64) -> i64 {
-        let stamp_ns = self.clock.now().to_nanos();
+    fn publish(&self, stamp_ns: i64, y: f64, publish_failures: &mut u64) -> i64 {
+        let stamp_ns = if self.clock.use_sim_time() { self.clock.now().to_nanos() } else { stamp_ns };
         let msg = joint_state(stamp_ns, y);
         // Record first: a fast answer may arrive before publish returns.
         self.shared.ring.push(stamp_ns, monotonic_ns());
@@ -86,7 +91,8 @@ impl LoopThread {
         let mut publish_failures = 0u64;
         let mut timeout_ns = secs_to_ns(self.plant.config().command_timeout_s);
         let t0 = monotonic_ns();
-        let mut last_stamp = self.publish(self.plant.measured_position_m(), &mut publish_failures);
+        let stamp0 = self.clock.now().to_nanos();
+        let mut last_stamp = self.publish(stamp0, self.plant.measured_position_m(), &mut publish_failures);
         let mut last_seq = 0u64;
         let mut last_command_ns = t0;
         let mut flowing = false; // commands arrive and have not timed out
@@ -145,10 +151,22 @@ impl LoopThread {
                 Some(c) if !timed_out => c.voltage_v,
                 _ => 0.0,
             };
-            let state = self.plant.step(u);
+            let mut state = self.plant.step(u);
             stats.cycles += 1;
+            // Woke more than a period late: catch the physics up under the held command and publish
+            // only the newest sample (see the module doc).
+            let behind = (woke - deadline) / self.period_ns;
+            for _ in 0..behind {
+                if self.steps.is_some_and(|n| stats.cycles >= n) {
+                    break;
+                }
+                state = self.plant.step(u);
+                stats.cycles += 1;
+                stats.missed += 1;
+                k += 1;
+            }
             stats.plant_time_s = state.time_s;
-            last_stamp = self.publish(self.plant.measured_position_m(), &mut publish_failures);
+            last_stamp = self.publish(stamp0 + k * self.period_ns, self.plant.measured_position_m(), &mut publish_failures);
 
             if woke >= next_report {
                 next_report += REPORT_EVERY_NS;
