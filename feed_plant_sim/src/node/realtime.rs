@@ -2,7 +2,9 @@
 //!
 //! A dedicated thread sleeps to absolute CLOCK_MONOTONIC deadlines (`t0 + k·period`, so errors do
 //! not accumulate), optionally spinning the last `spin_s`. Each period it takes the latest command
-//! from the [`CommandSlot`] (0 V once none came for `command_timeout_s`), steps the plant and
+//! from the [`CommandSlot`] — waiting up to half a period for the answer to the sample it just
+//! published, so a command acts from its sample's instant as in feed_sim — (0 V once none came
+//! for `command_timeout_s`), steps the plant and
 //! publishes the measurement stamped with its sampling instant: the node clock at the start plus
 //! k periods (with use_sim_time, the /clock time). A late wake-up therefore shows as latency, not
 //! as an irregular period the controller would have to absorb. When the thread wakes more than a
@@ -59,6 +61,18 @@ struct LoopStats {
     plant_time_s: f64,
 }
 
+/// The part of a period the plant waits for the answer to its sample before it steps with the
+/// previous command instead (a missed cycle).
+const ANSWER_WAIT_FRACTION: f64 = 0.5;
+
+/// Polls the slot until it holds the answer to `stamp_ns` or the monotonic clock reaches `until_ns`.
+/// Short sleeps rather than a spin: the controller needs the core meanwhile on a small machine.
+fn wait_for_answer(slot: &CommandSlot, stamp_ns: i64, until_ns: i64) {
+    while slot.read().map(|c| c.stamp_ns) != Some(stamp_ns) && monotonic_ns() < until_ns {
+        std::thread::sleep(std::time::Duration::from_micros(10));
+    }
+}
+
 struct LoopThread {
     plant: Plant,
     publisher: Publisher<JointState>,
@@ -99,14 +113,16 @@ impl LoopThread {
         let mut timed_out = false;
         let mut next_report = t0 + REPORT_EVERY_NS;
         let mut k: i64 = 0;
+        let answer_wait_ns = (self.period_ns as f64 * ANSWER_WAIT_FRACTION) as i64;
         loop {
             if self.steps.is_some_and(|n| stats.cycles >= n) || self.shared.stop.load(Ordering::Acquire) {
                 break;
             }
-            k += 1;
-            let deadline = t0 + k * self.period_ns;
-            let woke = sleep_until(deadline, self.spin_ns);
-            jitter.record(woke - deadline);
+            // The command answering the sample just published is applied from that sample's instant
+            // on, as in an ideal sampled-data loop (and in feed_sim): wait for it a bounded part of the
+            // period. Without the wait every command would act one period late, a delay the loop
+            // was not designed for (≈ +20 % tracking error on the paper's sine).
+            wait_for_answer(&self.shared.slot, last_stamp, t0 + k * self.period_ns + answer_wait_ns);
 
             if self.shared.has_pending.swap(false, Ordering::AcqRel) {
                 let pending = self.shared.pending.lock().map(|mut p| p.take()).unwrap_or(None);
@@ -134,12 +150,12 @@ impl LoopThread {
                     last_command_ns = c.received_ns;
                     flowing = true;
                 }
-                // The command answering the previous sample should be here by now.
+                // Not answered in time: the previous command holds for this period.
                 if flowing && c.stamp_ns != last_stamp {
                     stats.missed += 1;
                 }
             }
-            let silent_ns = woke - last_command_ns;
+            let silent_ns = monotonic_ns() - last_command_ns;
             // Armed by the first command: before it the plant holds 0 V anyway.
             if timeout_ns > 0 && last_seq > 0 && silent_ns > timeout_ns && !timed_out {
                 timed_out = true;
@@ -153,6 +169,11 @@ impl LoopThread {
             };
             let mut state = self.plant.step(u);
             stats.cycles += 1;
+
+            k += 1;
+            let deadline = t0 + k * self.period_ns;
+            let woke = sleep_until(deadline, self.spin_ns);
+            jitter.record(woke - deadline);
             // Woke more than a period late: catch the physics up under the held command and publish
             // only the newest sample (see the module doc).
             let behind = (woke - deadline) / self.period_ns;
