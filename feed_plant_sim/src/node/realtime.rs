@@ -2,7 +2,7 @@
 //!
 //! A dedicated thread sleeps to absolute CLOCK_MONOTONIC deadlines (`t0 + k·period`, so errors do
 //! not accumulate), optionally spinning the last `spin_s`. Each period it takes the latest command
-//! from the [`CommandSlot`] — waiting up to half a period for the answer to the sample it just
+//! from the [`CommandSlot`] — waiting up to 0.9 of a period for the answer to the sample it just
 //! published, so a command acts from its sample's instant as in feed_sim — (0 V once none came
 //! for `command_timeout_s`), steps the plant and
 //! publishes the measurement stamped with its sampling instant: the node clock at the start plus
@@ -38,6 +38,8 @@ struct Shared {
     commands: AtomicU64,
     refused: AtomicU64,
     latency: Mutex<Histogram>,
+    /// The loop thread, woken when a command arrives (it parks while it waits for one).
+    loop_thread: std::sync::OnceLock<std::thread::Thread>,
 }
 
 /// What the loop thread reports to the tokio side.
@@ -63,13 +65,21 @@ struct LoopStats {
 
 /// The part of a period the plant waits for the answer to its sample before it steps with the
 /// previous command instead (a missed cycle).
-const ANSWER_WAIT_FRACTION: f64 = 0.5;
+const ANSWER_WAIT_FRACTION: f64 = 0.9;
 
-/// Polls the slot until it holds the answer to `stamp_ns` or the monotonic clock reaches `until_ns`.
-/// Short sleeps rather than a spin: the controller needs the core meanwhile on a small machine.
+/// Waits until the slot holds the answer to `stamp_ns` or the monotonic clock reaches `until_ns`.
+/// The thread parks (the subscription task unparks it on every command): no polling, the
+/// controller needs the core meanwhile on a small machine.
 fn wait_for_answer(slot: &CommandSlot, stamp_ns: i64, until_ns: i64) {
-    while slot.read().map(|c| c.stamp_ns) != Some(stamp_ns) && monotonic_ns() < until_ns {
-        std::thread::sleep(std::time::Duration::from_micros(10));
+    loop {
+        if slot.read().map(|c| c.stamp_ns) == Some(stamp_ns) {
+            return;
+        }
+        let left_ns = until_ns - monotonic_ns();
+        if left_ns <= 0 {
+            return;
+        }
+        std::thread::park_timeout(std::time::Duration::from_nanos(left_ns as u64));
     }
 }
 
@@ -100,6 +110,11 @@ impl LoopThread {
     }
 
     fn run(mut self) -> (LoopStats, Histogram) {
+        // Linux lets a sleeping thread wake up to 50 µs late by default (timer slack), half the
+        // jitter budget of a 1 kHz loop: ask for the tightest wake-ups for this thread.
+        // SAFETY: PR_SET_TIMERSLACK takes one integer argument and affects only the calling thread.
+        unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong) };
+        let _ = self.shared.loop_thread.set(std::thread::current());
         let mut jitter = Histogram::new();
         let mut stats = LoopStats::default();
         let mut publish_failures = 0u64;
@@ -214,6 +229,9 @@ async fn receive(endpoints_command: feed_ros::Subscription<feed_msgs::msg::Drive
             Ok((cmd, _)) => match check_command(&cmd) {
                 Ok((stamp_ns, voltage_v)) => {
                     shared.slot.write(stamp_ns, voltage_v, received_ns);
+                    if let Some(t) = shared.loop_thread.get() {
+                        t.unpark();
+                    }
                     shared.commands.fetch_add(1, Ordering::Relaxed);
                     if let Some(sent_ns) = shared.ring.published_at(stamp_ns) {
                         if let Ok(mut h) = shared.latency.lock() {
@@ -272,6 +290,7 @@ pub async fn run(
         commands: AtomicU64::new(0),
         refused: AtomicU64::new(0),
         latency: Mutex::new(Histogram::new()),
+        loop_thread: std::sync::OnceLock::new(),
     });
     let receiver = tokio::spawn(receive(endpoints.command, Arc::clone(&shared), log.clone()));
     let (events_tx, mut events) = mpsc::channel::<Event>(64);
