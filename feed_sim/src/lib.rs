@@ -162,6 +162,11 @@ pub fn run(setup: &SimSetup, mut on_step: impl FnMut(&StepRecord)) -> Result<Sim
         duration_s: setup.duration_s,
         steps,
         metrics,
+        end: summary::EndState {
+            reference_m: last.reference_m,
+            position_m: last.position_m,
+            tracking_error_m: last.tracking_error_m,
+        },
         wall_time_s: started.elapsed().as_secs_f64(),
     };
     Ok(SimRun { series, summary })

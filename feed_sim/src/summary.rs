@@ -16,7 +16,18 @@ pub struct Summary {
     pub steps: u64,
     #[serde(flatten)]
     pub metrics: Metrics,
+    /// Where the run ended: the last cycle's reference, position and r − y.
+    #[serde(rename = "final")]
+    pub end: EndState,
     pub wall_time_s: f64,
+}
+
+/// The last cycle of a run [m].
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct EndState {
+    pub reference_m: f64,
+    pub position_m: f64,
+    pub tracking_error_m: f64,
 }
 
 /// The sample feed_report's metrics take, from one cycle's output (the fields a

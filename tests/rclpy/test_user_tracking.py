@@ -129,6 +129,15 @@ def user(axis):
     rclpy.shutdown(context=context)
 
 
+def feed_sim_final_error(tmp, target):
+    """|setpoint − position| at the end of a feed_sim run that ramps to `target` in 0.5 s and holds."""
+    out = tmp / "feed_sim_ramp.json"
+    subprocess.run([binary("feed_sim"), "--duration", "1.5", "--reference",
+                    f"{{waveform: ramp, amplitude: {target}, duration: 0.5}}", "--summary", str(out)],
+                   check=True, stdout=subprocess.DEVNULL)
+    return abs(json.loads(out.read_text())["final"]["tracking_error_m"])
+
+
 def feed_sim_peak(tmp, seconds):
     out = tmp / "feed_sim.json"
     subprocess.run([binary("feed_sim"), "--duration", str(seconds), "--reference",
@@ -148,9 +157,10 @@ def test_tracks_the_paper_sine_like_feed_sim(axis, user):
     t0 = min(stamp(s) for s in user.states if abs(s.reference) > 1e-3)
     user.spin_until(lambda: any(stamp(s) >= t0 + 6.0 for s in user.states), "6 s of the sine", timeout=60)
     window = [s for s in user.states if t0 + 4.0 <= stamp(s) <= t0 + 6.0]
-    # A Python subscriber on a busy machine may not take all 1000 states/s (keep-last history
-    # overwrites); a sinusoidal error's peak is still found to 0.1 % with a sample every few ms.
-    assert len(window) > 400, f"only {len(window)} states in the 2 s window"
+    # A Python subscriber on a 2-core machine does not take all 1000 states/s (keep-last history
+    # overwrites; 350 of 2000 were seen): what matters is that no stretch is missing. With a sample at
+    # least every 20 ms the peak of the 2 Hz error is found to within 1 - cos(2π·2 Hz·10 ms) = 0.8 %.
+    assert len(window) > 100, f"only {len(window)} states in the 2 s window"
     gaps = [stamp(b) - stamp(a) for a, b in zip(window, window[1:])]
     assert max(gaps) < 0.02, f"a {max(gaps) * 1e3:.1f} ms hole in the received states"
     peak = max(abs(s.tracking_error) for s in window)
@@ -162,7 +172,7 @@ def test_tracks_the_paper_sine_like_feed_sim(axis, user):
     assert all(abs(s.tracking_error - (s.reference - s.position)) < 1e-12 for s in window)
 
 
-def test_follows_streamed_setpoints(user):
+def test_follows_streamed_setpoints(axis, user):
     user.spin_until(lambda: user.setpoint_pub.get_subscription_count() > 0, "the controller's setpoint subscription")
     y0 = user.joints[-1].position[0]
     target = 0.02
@@ -180,8 +190,13 @@ def test_follows_streamed_setpoints(user):
     assert late and all(abs(s.reference - target) < 1e-12 for s in late), "the setpoint did not replace the profile"
     positions = [j.position[0] for j in user.joints[-100:]]
     worst = max(abs(p - target) for p in positions)
-    print(f"setpoint {target * 1e3:.1f} mm: last 100 samples within {worst * 1e3:.4f} mm")
-    assert worst < 0.5e-3, f"the axis is {worst * 1e3:.3f} mm from the streamed setpoint"
+    # Pole placement has no integral action and its observer knows no friction: the axis sticks
+    # short of a setpoint (≈ 0.58 mm with the default 0.2 V + 0.1 V friction; feed_sim shows the same).
+    # So the check is against feed_sim's own steady error for a ramp to the same setpoint.
+    expected = feed_sim_final_error(axis[2], target)
+    print(f"setpoint {target * 1e3:.1f} mm: last 100 samples within {worst * 1e3:.4f} mm (feed_sim: {expected * 1e3:.4f} mm)")
+    assert worst < expected + 0.2e-3, f"the axis is {worst * 1e3:.3f} mm from the streamed setpoint, feed_sim {expected * 1e3:.3f} mm"
+    assert all(abs(p - positions[-1]) < 2e-6 for p in positions), "the axis does not hold still at the setpoint"
 
 
 def test_switch_to_mrac_with_the_parameter_client(user):
