@@ -95,7 +95,7 @@ fn inf_norm<const S: usize>(a: &SMatrix<f64, S, S>) -> f64 {
 
 /// `m·x = rhs` by Gaussian elimination with partial pivoting (fixed size, no allocation). `None`
 /// if `m` is singular to working precision or the solution is not finite.
-fn solve<const N: usize>(m: &SMatrix<f64, N, N>, rhs: &SVector<f64, N>) -> Option<SVector<f64, N>> {
+pub fn solve<const N: usize>(m: &SMatrix<f64, N, N>, rhs: &SVector<f64, N>) -> Option<SVector<f64, N>> {
     let mut a = *m;
     let mut x = *rhs;
     let scale = a.amax();

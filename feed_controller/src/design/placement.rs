@@ -191,35 +191,5 @@ pub fn reference_gain<const N: usize>(
     Ok(1.0 / dc_gain)
 }
 
-/// Solves `m·x = rhs` by Gaussian elimination with partial pivoting; `None` if singular.
-pub(crate) fn solve<const N: usize>(m: &SMatrix<f64, N, N>, rhs: &SVector<f64, N>) -> Option<SVector<f64, N>> {
-    let mut a = *m;
-    let mut x = *rhs;
-    let scale = a.amax();
-    if !(scale > 0.0) || !scale.is_finite() {
-        return None;
-    }
-    for k in 0..N {
-        let p = (k..N).max_by(|&i, &j| a[(i, k)].abs().total_cmp(&a[(j, k)].abs()))?;
-        if a[(p, k)].abs() <= scale * f64::EPSILON * N as f64 {
-            return None;
-        }
-        a.swap_rows(k, p);
-        x.swap_rows(k, p);
-        for i in k + 1..N {
-            let f = a[(i, k)] / a[(k, k)];
-            for j in k..N {
-                a[(i, j)] -= f * a[(k, j)];
-            }
-            x[i] -= f * x[k];
-        }
-    }
-    for k in (0..N).rev() {
-        let mut s = x[k];
-        for j in k + 1..N {
-            s -= a[(k, j)] * x[j];
-        }
-        x[k] = s / a[(k, k)];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
-}
+/// `m·x = rhs` by Gaussian elimination with partial pivoting (one implementation, in feed_lti).
+pub(crate) use feed_lti::solve;
