@@ -63,6 +63,11 @@ def axis(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("user_tracking")
     controller = start("feed_controller", tmp)
     plant = start("feed_plant_sim", tmp, "mode:=realtime", "rate_hz:=1000.0")
+    # Taking 2 kHz of messages keeps this Python process busy on one of the machine's two cores; at
+    # equal priority the scheduler then shares the other with the real-time loop and the loop misses
+    # cycles (13 mm instead of 5.4 mm was seen). A user's monitoring script should yield to the loop
+    # it watches: lower our own priority (always allowed), after the nodes were started at theirs.
+    os.nice(10)
     yield controller, plant, tmp
     for p in (plant, controller):
         if p.poll() is None:

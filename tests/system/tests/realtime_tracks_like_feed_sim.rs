@@ -37,7 +37,9 @@ async fn realtime_tracks_like_feed_sim() {
     let _ = states
         .wait_until("states near the end of the run", Duration::from_secs(2), |v| v.len() as f64 >= (DURATION_S - 0.5) * 1000.0)
         .await;
-    let got = states.messages();
+    // After the plant stops, the controller reports measurement timeouts (stamped with its own clock,
+    // later than every sample): they are not part of the run being judged.
+    let got: Vec<ControllerState> = states.messages().into_iter().filter(|s| !s.measurement_timed_out).collect();
     assert!(got.len() as f64 >= (DURATION_S - 1.0) * 1000.0, "only {} controller states in {DURATION_S} s", got.len());
     let last_stamp = got.iter().map(|s| s.header.stamp.to_secs_f64()).fold(f64::NEG_INFINITY, f64::max);
     let first_stamp = got.iter().map(|s| s.header.stamp.to_secs_f64()).fold(f64::INFINITY, f64::min);
