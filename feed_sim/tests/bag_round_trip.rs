@@ -22,8 +22,13 @@ fn metrics_from_the_bag_equal_feed_sims_own() {
     let from_bag = feed_report::bag::series_from_bag(&dir, None, setup.plant_params.f64("saturation_v")).unwrap();
     assert_eq!(from_bag.series.len(), sim.series.len());
     let replayed = feed_report::Metrics::compute(&from_bag.series, feed_report::DEFAULT_WINDOW_S).unwrap();
-    let own = serde_json::to_value(&sim.summary.metrics).unwrap();
-    let replayed = serde_json::to_value(&replayed).unwrap();
+    let mut own = serde_json::to_value(&sim.summary.metrics).unwrap();
+    let mut replayed = serde_json::to_value(&replayed).unwrap();
+    // The one thing a bag adds: loop latency from log times, which offline are the stamps (0 s).
+    assert_eq!(replayed["latency_s"]["max_s"], 0.0);
+    assert!(own["latency_s"].is_null());
+    own.as_object_mut().unwrap().remove("latency_s");
+    replayed.as_object_mut().unwrap().remove("latency_s");
     assert_eq!(own, replayed, "bag metrics differ from feed_sim's");
     assert_eq!(from_bag.controller, "pole_placement");
     assert_eq!(sim.summary.metrics.segments.len(), 2, "both phases are in the metrics");
