@@ -9,8 +9,10 @@
 //! k periods (with use_sim_time, the /clock time). A late wake-up therefore shows as latency, not
 //! as an irregular period the controller would have to absorb. When the thread wakes more than a
 //! period late it steps the plant through the periods it missed under the held command (the
-//! physics keeps real time) and publishes only the newest sample: a burst of samples microseconds
-//! apart would be answered by commands the plant could never apply. The subscription task validates
+//! physics keeps real time) and still publishes each of those samples, stamped at its own instant:
+//! a controller's observer fed only the newest one would see the position jump by several periods
+//! and answer with a saturated command (seen: ±10 V spikes), whereas with every sample it stays
+//! consistent and only the commands it computed for the missed periods were not applied. The subscription task validates
 //! commands, writes the slot and measures the round trip against the [`SampleRing`]. Nothing the
 //! thread does waits on the tokio side: logging goes through a bounded channel it never blocks on.
 
@@ -189,13 +191,14 @@ impl LoopThread {
             let deadline = t0 + k * self.period_ns;
             let woke = sleep_until(deadline, self.spin_ns);
             jitter.record(woke - deadline);
-            // Woke more than a period late: catch the physics up under the held command and publish
-            // only the newest sample (see the module doc).
+            // Woke more than a period late: catch the physics up under the held command, publishing
+            // every sample on the way (see the module doc).
             let behind = (woke - deadline) / self.period_ns;
             for _ in 0..behind {
                 if self.steps.is_some_and(|n| stats.cycles >= n) {
                     break;
                 }
+                self.publish(stamp0 + k * self.period_ns, self.plant.measured_position_m(), &mut publish_failures);
                 state = self.plant.step(u);
                 stats.cycles += 1;
                 stats.missed += 1;
