@@ -12,7 +12,6 @@ this rclpy node (Kilted, Fast DDS, default QoS) then
 Binaries: FEED_BIN_DIR, else <workspace>/target/release, else target/debug (build first:
 `cargo build --release --workspace --all-targets`). Domain 14 is this file's own.
 """
-import contextlib
 import json
 import os
 import pathlib
@@ -90,6 +89,16 @@ class User:
         self.setpoint_pub = self.node.create_publisher(Float64, "feed/setpoint", 10)
         self.params = AsyncParameterClient(self.node, "feed_controller")
 
+    def parameter_services(self):
+        """Waits for feed_controller's parameter services. Now and then (about 1 run in 10 here) Fast
+        DDS never matches a client's endpoints with the RustDDS server's although discovery works;
+        a fresh client matches at once, so after a while ask again with a new one."""
+        for _ in range(3):
+            if self.params.wait_for_services(timeout_sec=TIMEOUT / 3):
+                return True
+            self.params = AsyncParameterClient(self.node, "feed_controller")
+        return False
+
     def spin_until(self, condition, what, timeout=TIMEOUT):
         deadline = time.monotonic() + timeout
         while not condition():
@@ -155,28 +164,7 @@ def feed_sim_rms(tmp, seconds):
     return feed_sim_summary(tmp, seconds)["tracking_error_m"]["rms_last_2s"]
 
 
-@contextlib.contextmanager
-def yielding_cpu(increment=10):
-    """Taking 2 kHz of messages keeps this Python process busy on one of the machine's two cores; at
-    equal priority the scheduler then shares the other with the real-time loop, which misses cycles
-    (13 mm instead of 5.4 mm was seen). A monitoring script should yield to the loop it watches: lower
-    our priority meanwhile (always allowed), and restore it after where we may (as root)."""
-    os.nice(increment)
-    try:
-        yield
-    finally:
-        try:
-            os.nice(-increment)
-        except PermissionError:
-            pass
-
-
 def test_tracks_the_paper_sine_like_feed_sim(axis, user):
-    with yielding_cpu():
-        tracks_the_paper_sine_like_feed_sim(axis, user)
-
-
-def tracks_the_paper_sine_like_feed_sim(axis, user):
     _, _, tmp = axis
     user.spin_until(lambda: user.profile_pub.get_subscription_count() > 0, "the controller's reference_profile subscription")
     msg = ReferenceProfile()
@@ -197,8 +185,10 @@ def tracks_the_paper_sine_like_feed_sim(axis, user):
     sim = feed_sim_peak(tmp, 6.0)
     print(f"tracking error peak over [4, 6] s: DDS {peak * 1e3:.3f} mm, feed_sim {sim * 1e3:.3f} mm")
     # Judged by the RMS (one descheduled moment on a 2-core machine can spike the peak): within 25 % of
-    # feed_sim's here, where this Python process shares the machine with the loop (the Rust system test
-    # realtime_tracks_like_feed_sim holds the 10 % bar without it); the peak within a factor of two.
+    # feed_sim's here, where this Python process, busy taking 2 kHz of messages, shares the two cores
+    # with the loop (the Rust system test realtime_tracks_like_feed_sim holds the 10 % bar without it);
+    # the peak within a factor of two. (Lowering this process's priority starved Fast DDS's discovery
+    # of the parameter services in later tests: not done.)
     rms = (sum(s.tracking_error ** 2 for s in window) / len(window)) ** 0.5
     sim_rms = feed_sim_rms(tmp, 6.0)
     print(f"tracking error RMS over [4, 6] s: DDS {rms * 1e3:.3f} mm, feed_sim {sim_rms * 1e3:.3f} mm")
@@ -237,7 +227,7 @@ def test_follows_streamed_setpoints(axis, user):
 
 
 def test_switch_to_mrac_with_the_parameter_client(user):
-    assert user.params.wait_for_services(timeout_sec=TIMEOUT), "feed_controller's parameter services not found"
+    assert user.parameter_services(), "feed_controller's parameter services not found"
     r = user.wait(user.params.set_parameters([Parameter("controller", value="mrac")]), "set controller").results[0]
     assert r.successful, r.reason
     n = len(user.states)
@@ -248,7 +238,7 @@ def test_switch_to_mrac_with_the_parameter_client(user):
 
 
 def test_invalid_value_is_refused_with_a_reason(user):
-    assert user.params.wait_for_services(timeout_sec=TIMEOUT)
+    assert user.parameter_services(), "feed_controller's parameter services not found"
     for param in [Parameter("controller", value="pid"), Parameter("rate_hz", value=-1.0),
                   Parameter("command_limit_v", value="fast")]:
         r = user.wait(user.params.set_parameters([param]), f"set {param.name}").results[0]
