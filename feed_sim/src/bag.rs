@@ -18,13 +18,7 @@ use crate::{SimSetup, StepRecord};
 pub const JOINT_NAME: &str = "feed_joint";
 
 fn topic<M: RosMessage>(name: &str) -> TopicInfo {
-    TopicInfo {
-        name: name.to_string(),
-        type_name: M::TYPE_NAME.to_string(),
-        schema_text: M::schema_text(),
-        type_hash: M::type_hash().to_string(),
-        qos: QosProfile::default(),
-    }
+    TopicInfo::for_type::<M>(name, QosProfile::default())
 }
 
 /// Writes a feed_sim run as a bag.
