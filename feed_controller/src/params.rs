@@ -173,6 +173,8 @@ pub static PARAMS: ParamTable = ParamTable {
             "Initial profile: sine phase at the profile's start."),
         double("reference.duration", 0.0, Range::Double { min: 0.0, max: 1e6 }, "s",
             "Initial profile: ramp time, or for a sine the time after which it holds (0 = forever)."),
+        feed_params::scheduling::CPU_AFFINITY,
+        feed_params::scheduling::THREAD_PRIORITY,
     ],
 };
 

@@ -7,6 +7,7 @@
 
 mod args;
 mod yaml;
+pub mod scheduling;
 
 pub use args::{parse_ros_args, RosArgs, RosArgsError};
 pub use yaml::{load_params_file, load_params_file_for, parse_params_yaml, parse_params_yaml_for, yaml_to_value};

@@ -104,6 +104,8 @@ pub static PARAMS: ParamTable = ParamTable {
             description: "at exit, write the run statistics (cycles, missed cycles, jitter, latency, ...) as JSON to this file; empty = none",
             runtime: false,
         },
+        feed_params::scheduling::CPU_AFFINITY,
+        feed_params::scheduling::THREAD_PRIORITY,
     ],
 };
 

@@ -15,6 +15,12 @@ pub enum StartError {
     LogLevel(String),
     #[error("ROS_DOMAIN_ID='{0}' is not valid: use 0-101 or 215-232")]
     DomainId(String),
+    /// ROS_AUTOMATIC_DISCOVERY_RANGE / ROS_LOCALHOST_ONLY with a value the node cannot honour.
+    #[error("{0}")]
+    Discovery(String),
+    /// `cpu_affinity` names a CPU this process may not use.
+    #[error("{0}")]
+    Scheduling(String),
     #[error("{0}")]
     Name(#[from] NameError),
     /// A params file that cannot be read or parsed, an unknown parameter or a bad value.

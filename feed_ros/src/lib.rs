@@ -25,19 +25,23 @@
 //! What the shell does for every node: `--ros-args` (`-p`, `--params-file`, `-r` remaps including
 //! `__node`/`__ns`, `--log-level`), ROS_DOMAIN_ID, the six parameter services served from the
 //! node's `ParamTable` (descriptions, ranges, read-only, rejection reasons), /parameter_events,
-//! `use_sim_time` with /clock, topic name resolution, QoS profiles matching rclpy, /rosout
+//! `use_sim_time` with /clock, ROS_AUTOMATIC_DISCOVERY_RANGE, `cpu_affinity` / `thread_priority`
+//! when the table has them, topic name resolution, QoS profiles matching rclpy, /rosout
 //! logging and SIGINT/SIGTERM.
 
 pub mod clock;
+pub mod discovery;
 mod error;
 pub mod logging;
 pub mod names;
 mod params;
 pub mod qos;
+pub mod scheduling;
 mod shell;
 mod signal;
 
 pub use clock::{Clock, NodeClock};
+pub use discovery::DiscoveryRange;
 pub use error::{NameError, ShellError, StartError};
 pub use logging::{Level, Logger};
 pub use names::{NodeIdentity, Remap};

@@ -27,6 +27,16 @@ pub fn best_effort() -> QosProfile {
     QosProfile::subscription_default().reliability_best_effort().history(History::KeepLast { depth: 10 })
 }
 
+/// The subscription of a loop's per-period input (the controller's samples, the plant's commands),
+/// as rclcpp's SensorDataQoS: best-effort, so it matches reliable and best-effort publishers alike.
+/// A sample repaired by a reliable retransmission would come after the next one anyway; what
+/// reliability costs is an ACKNACK answering every heartbeat, one more datagram and wake-up per
+/// message on the loop's critical path. A lost sample shows as a missed cycle in real time and is
+/// re-sent by the lockstep plant.
+pub fn loop_input() -> QosProfile {
+    best_effort()
+}
+
 /// What rclpy/rclcpp's time source subscribes /clock with: best-effort, keep-last 1. A /clock
 /// publisher should use [`reliable_depth`]`(1)` (matches best-effort and reliable subscribers).
 pub fn clock() -> QosProfile {

@@ -1,14 +1,17 @@
 //! `NodeShell`: start-up of a feed node from its parameter table and command line.
 
 use crate::clock::{Clock, NodeClock};
+use crate::discovery::DiscoveryRange;
+use crate::scheduling;
 use crate::error::{NameError, ShellError, StartError};
 use crate::logging::{Level, Logger};
 use crate::names::{NodeIdentity, Remap};
 use crate::params::{ParamCore, ParamServers, ParamTask, Validator};
+use feed_params::scheduling::{CPU_AFFINITY, THREAD_PRIORITY};
 use feed_params::{load_params_file_for, parse_ros_args, ParamSet, ParamTable, Value};
 use futures::StreamExt;
 use ros2_client::{
-    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, ServiceMapping,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, ServiceMapping,
     ServiceTypeName, Subscription,
 };
 use serde::{de::DeserializeOwned, Serialize};
@@ -36,6 +39,7 @@ pub struct NodeShell {
     node: Node,
     identity: NodeIdentity,
     domain_id: u16,
+    discovery: DiscoveryRange,
     params: watch::Receiver<ParamSet>,
     clock: NodeClock,
     logger: Logger,
@@ -64,7 +68,8 @@ impl NodeShell {
     /// checked against the table, then the whole set against `validate` (the node's config
     /// builder). Any error is returned before anything is created ([`StartError::exit_code`] 2).
     ///
-    /// Then it joins ROS_DOMAIN_ID, creates the node, spawns its spinner and serves the six
+    /// Then it applies `cpu_affinity` / `thread_priority` if the table has them, joins ROS_DOMAIN_ID in
+    /// the ROS_AUTOMATIC_DISCOVERY_RANGE, creates the node, spawns its spinner and serves the six
     /// parameter services from the table: a set from outside is type/range-checked
     /// (`ParamSet::set_at_runtime`, read-only rows refuse), then the whole candidate set goes to
     /// `validate`; an error is answered `successful=false` with the reason and changes nothing,
@@ -105,8 +110,11 @@ impl NodeShell {
             crate::params::Refusal::Invalid(s) => StartError::Invalid(s),
         })?;
         let domain_id = domain_id_from_env()?;
+        let discovery = DiscoveryRange::from_env()?;
+        // Before the participant exists, so the DDS threads it starts inherit it.
+        let scheduling = Self::apply_scheduling(&state.set)?;
 
-        let context = Context::with_options(ContextOptions::new().domain_id(domain_id)).map_err(dds("context"))?;
+        let context = Context::from_domain_participant(discovery.participant(domain_id)?).map_err(dds("context"))?;
         let node_name = NodeName::new(identity.namespace(), identity.name())
             .map_err(|e| StartError::Name(NameError(format!("node name: {e}"))))?;
         let options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
@@ -152,8 +160,8 @@ impl NodeShell {
         task.announce(&servers);
         tasks.push(runtime.spawn(task.run(servers)));
 
-        let shell = NodeShell { tasks, node, identity, domain_id, params: rx, clock, logger, rest: args.rest };
-        shell.log_startup();
+        let shell = NodeShell { tasks, node, identity, domain_id, discovery, params: rx, clock, logger, rest: args.rest };
+        shell.log_startup(&scheduling);
         Ok(shell)
     }
 
@@ -185,16 +193,39 @@ impl NodeShell {
         })
     }
 
-    fn log_startup(&self) {
+    /// `cpu_affinity` / `thread_priority`, when the node's table has them.
+    fn apply_scheduling(set: &ParamSet) -> Result<Option<scheduling::Applied>, StartError> {
+        let integer = |name: &str| match set.get(name) {
+            Some(Value::Integer(i)) => Some(*i),
+            _ => None,
+        };
+        let cpu = integer(CPU_AFFINITY.name).filter(|&c| c >= 0).map(|c| c as usize);
+        let priority = integer(THREAD_PRIORITY.name).filter(|&p| p > 0).map(|p| p as i32);
+        if cpu.is_none() && priority.is_none() {
+            return Ok(None);
+        }
+        scheduling::apply(cpu, priority).map(Some).map_err(StartError::Scheduling)
+    }
+
+    fn log_startup(&self, scheduling: &Option<scheduling::Applied>) {
         let p = self.params();
         let values: Vec<String> = p.iter().map(|(spec, v)| format!("{}={v}", spec.name)).collect();
         self.logger.info(&format!(
-            "{} started on ROS_DOMAIN_ID {} (use_sim_time={}); parameters: {}",
+            "{} started on ROS_DOMAIN_ID {} (discovery range {}, use_sim_time={}); parameters: {}",
             self.identity.fully_qualified_name(),
             self.domain_id,
+            self.discovery.name(),
             self.clock.use_sim_time(),
             values.join(", ")
         ));
+        if let Some(a) = scheduling {
+            let cpu = a.cpu.map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}"));
+            let policy = a.fifo_priority.map_or("normal scheduling".to_string(), |p| format!("SCHED_FIFO {p}"));
+            self.logger.info(&format!("{} threads {cpu}, {policy}; threads started later inherit both", a.threads));
+            if let Some(reason) = &a.priority_refused {
+                self.logger.warn(&format!("thread_priority {}: SCHED_FIFO refused ({reason}): running under the normal scheduler", p.i64(THREAD_PRIORITY.name)));
+            }
+        }
     }
 
     /// The current parameter values (validated).
@@ -210,6 +241,9 @@ impl NodeShell {
     }
     pub fn domain_id(&self) -> u16 {
         self.domain_id
+    }
+    pub fn discovery_range(&self) -> DiscoveryRange {
+        self.discovery
     }
     pub fn clock(&self) -> NodeClock {
         self.clock.clone()

@@ -296,7 +296,7 @@ async fn main() {
     let supervisor = Supervisor::new(&config).unwrap_or_else(|e| fail("configuration", &e));
     let q = qos::reliable();
     let joint_sub = shell
-        .subscription::<JointState>("feed/joint_states", "sensor_msgs", "JointState", &q)
+        .subscription::<JointState>("feed/joint_states", "sensor_msgs", "JointState", &qos::loop_input())
         .unwrap_or_else(|e| fail("feed/joint_states", &e));
     let reference_sub = shell
         .subscription::<ReferenceProfileMsg>("feed/reference_profile", "feed_msgs", "ReferenceProfile", &q)

@@ -204,7 +204,7 @@ fn endpoints(shell: &mut NodeShell) -> Result<Endpoints, String> {
         .publisher::<JointState>(JOINT_STATES_TOPIC, "sensor_msgs", "JointState", &qos::reliable())
         .map_err(|e| e.to_string())?;
     let command = shell
-        .subscription::<DriveCommand>(COMMAND_TOPIC, "feed_msgs", "DriveCommand", &qos::reliable())
+        .subscription::<DriveCommand>(COMMAND_TOPIC, "feed_msgs", "DriveCommand", &qos::loop_input())
         .map_err(|e| e.to_string())?;
     Ok(Endpoints { joint_states, command })
 }

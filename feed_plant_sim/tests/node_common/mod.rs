@@ -35,6 +35,11 @@ pub struct PlantProcess {
 impl PlantProcess {
     /// Starts the real binary on `domain` with `--ros-args` and `params` (`name:=value` each).
     pub fn start(domain: u16, dir: &std::path::Path, params: &[&str]) -> PlantProcess {
+        Self::start_with_env(domain, dir, params, &[])
+    }
+
+    /// [`PlantProcess::start`] with extra environment variables.
+    pub fn start_with_env(domain: u16, dir: &std::path::Path, params: &[&str], env: &[(&str, &str)]) -> PlantProcess {
         let stdout = dir.join("stdout.txt");
         let stderr = dir.join("stderr.txt");
         let mut args = vec!["--ros-args".to_string()];
@@ -45,6 +50,7 @@ impl PlantProcess {
         let child = Command::new(env!("CARGO_BIN_EXE_feed_plant_sim"))
             .args(&args)
             .env("ROS_DOMAIN_ID", domain.to_string())
+            .envs(env.iter().copied())
             .stdout(Stdio::from(std::fs::File::create(&stdout).unwrap()))
             .stderr(Stdio::from(std::fs::File::create(&stderr).unwrap()))
             .spawn()
