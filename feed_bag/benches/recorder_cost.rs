@@ -5,7 +5,8 @@
 //!    goes, on the 3 loop topics with real messages. Prints messages/s.
 //! 2. The feed_recorder binary recording a 1 kHz loop of 3 topics published from this process
 //!    (ROS_DOMAIN_ID 86): its CPU time from /proc/<pid>/stat before/after the measured window,
-//!    and getrusage(RUSAGE_CHILDREN) for its whole life. Prints % of one core.
+//!    and getrusage(RUSAGE_CHILDREN) for its whole life. Prints % of one core. Twice: default, then
+//!    recorder and publisher on CPU 0 with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (domain 87).
 //!
 //! Run: cargo bench -p feed_bag --bench recorder_cost [-- MESSAGES [SECONDS]]
 //! (defaults 1,000,000 messages and a 10 s window).
@@ -17,7 +18,7 @@ use feed_msgs::msg::{ControllerState, DriveCommand};
 use feed_msgs::sensor_msgs::JointState;
 use feed_msgs::std_msgs::Header;
 use feed_msgs::RosMessage;
-use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
 use std::io::BufRead;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -139,12 +140,24 @@ fn writer_path(n: u64) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-async fn node_cpu(seconds: u64) {
-    let domain = 86u16;
-    let dir = tmp("node");
+/// `one_cpu`: the recorder (`cpu_affinity:=0`) and this publishing process on CPU 0, both with
+/// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, as a loop on one machine runs (README).
+async fn node_cpu(seconds: u64, one_cpu: bool) {
+    let domain = if one_cpu { 87u16 } else { 86 };
+    let dir = tmp(if one_cpu { "node_one_cpu" } else { "node" });
+    let children_before = rusage(libc::RUSAGE_CHILDREN);
+    let mut args = vec!["--ros-args".to_string(), "-p".into(), format!("output:={}", dir.display())];
+    let range = if one_cpu {
+        args.extend(["-p".into(), "cpu_affinity:=0".into()]);
+        feed_ros::scheduling::apply(Some(0), None).expect("pin the publisher to CPU 0");
+        feed_ros::DiscoveryRange::Localhost
+    } else {
+        feed_ros::DiscoveryRange::Subnet
+    };
     let mut child = Command::new(env!("CARGO_BIN_EXE_feed_recorder"))
-        .args(["--ros-args", "-p", &format!("output:={}", dir.display())])
+        .args(&args)
         .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", range.name())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -153,7 +166,7 @@ async fn node_cpu(seconds: u64) {
     let first = lines.next().expect("a line").expect("stdout");
     assert!(first.starts_with("recording "), "{first}");
 
-    let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
+    let ctx = Context::from_domain_participant(range.participant(domain).unwrap()).unwrap();
     let mut node = ctx.new_node(NodeName::new("/", "recorder_bench_pub").unwrap(), NodeOptions::new().enable_rosout(false)).unwrap();
     let spinner = node.spinner().unwrap();
     tokio::spawn(async move {
@@ -215,11 +228,12 @@ async fn node_cpu(seconds: u64) {
     unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
     let status = child.wait().unwrap();
     assert!(status.success(), "recorder exit {status:?}");
-    let lifetime = rusage(libc::RUSAGE_CHILDREN);
+    let lifetime = rusage(libc::RUSAGE_CHILDREN) - children_before;
     let share = (after - before) / wall * 100.0;
     println!(
-        "feed_recorder at 1 kHz x 3 topics: {:.3} s CPU in {wall:.2} s = {share:.2} % of one core \
+        "feed_recorder at 1 kHz x 3 topics{}: {:.3} s CPU in {wall:.2} s = {share:.2} % of one core \
          (whole life incl. start-up and finish: {lifetime:.2} s CPU); publisher process {:.1} %; {failed} publishes failed",
+        if one_cpu { ", one CPU + LOCALHOST" } else { ", default" },
         after - before,
         (self_after - self_before) / wall * 100.0
     );
@@ -245,5 +259,7 @@ fn main() {
     let seconds = args.next().unwrap_or(10);
     writer_path(n);
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
-    rt.block_on(node_cpu(seconds));
+    rt.block_on(node_cpu(seconds, false));
+    // Last: it pins this process.
+    rt.block_on(node_cpu(seconds, true));
 }

@@ -72,6 +72,8 @@ pub static PARAMS: ParamTable = ParamTable {
             description: "Start a new .mcap file once the current one spans this much log time; 0 = never split by time.",
             runtime: false,
         },
+        feed_params::scheduling::CPU_AFFINITY,
+        feed_params::scheduling::THREAD_PRIORITY,
     ],
 };
 

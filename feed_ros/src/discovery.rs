@@ -56,7 +56,7 @@ impl DiscoveryRange {
     }
 
     /// The DomainParticipant for `domain_id` restricted to this range.
-    pub(crate) fn participant(self, domain_id: u16) -> Result<rustdds::DomainParticipant, StartError> {
+    pub fn participant(self, domain_id: u16) -> Result<rustdds::DomainParticipant, StartError> {
         let builder = rustdds::DomainParticipantBuilder::new(domain_id);
         let builder = match self {
             DiscoveryRange::Subnet => builder,

@@ -1,6 +1,8 @@
 //! `cpu_affinity` and `thread_priority` (feed_params::scheduling): applied to every thread of the
 //! process, the runtime's workers and the DDS threads alike, since the loop's latency is the
-//! sum of hand-overs between all of them. Threads started later inherit both.
+//! sum of hand-overs between all of them. Threads started later inherit both. And the deadline
+//! clock of a real-time loop ([`sleep_until`]), shared by the plant and the benchmark that
+//! measures what the machine alone allows.
 
 /// What was applied, for the start-up log.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -70,6 +72,16 @@ pub fn apply(cpu: Option<usize>, fifo_priority: Option<i32>) -> Result<Applied, 
     Ok(Applied { threads: tids.len(), cpu, fifo_priority: fifo_priority.filter(|_| priority_refused.is_none()), priority_refused })
 }
 
+/// Puts the calling thread under SCHED_FIFO at `priority`.
+pub fn set_current_thread_fifo(priority: i32) -> Result<(), String> {
+    let param = libc::sched_param { sched_priority: priority };
+    // SAFETY: `param` is a valid sched_param; pid 0 is the calling thread.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+        return Err(std::io::Error::last_os_error().to_string());
+    }
+    Ok(())
+}
+
 /// The CPUs this process may run on now.
 pub fn allowed_cpus() -> Vec<usize> {
     // SAFETY: sched_getaffinity fills the zeroed set of the size passed.
@@ -78,6 +90,40 @@ pub fn allowed_cpus() -> Vec<usize> {
         return Vec::new();
     }
     (0..libc::CPU_SETSIZE as usize).filter(|&c| unsafe { libc::CPU_ISSET(c, &set) }).collect()
+}
+
+/// CLOCK_MONOTONIC in nanoseconds.
+// time_t and c_long are 32 bits on some targets: the conversions are not useless there.
+#[allow(clippy::useless_conversion)]
+pub fn monotonic_ns() -> i64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: ts is a valid timespec to write into; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    i64::from(ts.tv_sec) * 1_000_000_000 + i64::from(ts.tv_nsec)
+}
+
+/// Sleeps until monotonic time `deadline_ns` (absolute, immune to drift), retrying on signals.
+/// With `spin_ns > 0` it sleeps until `spin_ns` before the deadline and busy-waits the rest.
+/// Returns the wake-up time.
+pub fn sleep_until(deadline_ns: i64, spin_ns: i64) -> i64 {
+    let sleep_to = deadline_ns - spin_ns;
+    let ts = libc::timespec {
+        tv_sec: sleep_to.div_euclid(1_000_000_000) as libc::time_t,
+        tv_nsec: sleep_to.rem_euclid(1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: ts is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+        let r = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
+        if r != libc::EINTR {
+            break;
+        }
+    }
+    let mut now = monotonic_ns();
+    while now < deadline_ns {
+        std::hint::spin_loop();
+        now = monotonic_ns();
+    }
+    now
 }
 
 #[cfg(test)]
@@ -98,5 +144,15 @@ mod tests {
         let applied = apply(None, None).unwrap();
         assert!(applied.threads >= 1);
         assert_eq!(allowed_cpus(), before);
+    }
+
+    #[test]
+    fn absolute_sleep_does_not_wake_early() {
+        let start = monotonic_ns();
+        for k in 1..=5 {
+            let deadline = start + k * 2_000_000;
+            let woke = sleep_until(deadline, if k % 2 == 0 { 200_000 } else { 0 });
+            assert!(woke >= deadline);
+        }
     }
 }

@@ -48,6 +48,8 @@ pub struct Settings {
     pub duration_s: f64,
     pub lockstep_resend_s: f64,
     pub spin_s: f64,
+    /// The node's SCHED_FIFO priority (0 = normal scheduling).
+    pub thread_priority: i64,
     /// "" = none.
     pub stats_file: String,
 }
@@ -59,6 +61,7 @@ impl Settings {
             duration_s: p.f64("duration_s"),
             lockstep_resend_s: p.f64("lockstep_resend_s"),
             spin_s: p.f64("spin_s"),
+            thread_priority: p.i64(feed_params::scheduling::THREAD_PRIORITY.name),
             stats_file: p.str("stats_file").to_string(),
         }
     }

@@ -16,11 +16,12 @@
 //! commands, writes the slot and measures the round trip against the [`SampleRing`]. Nothing the
 //! thread does waits on the tokio side: logging goes through a bounded channel it never blocks on.
 
-use super::slot::{monotonic_ns, sleep_until, CommandSlot, SampleRing};
+use super::slot::{CommandSlot, SampleRing};
 use super::stats::{Histogram, RunStats, Summary};
 use super::{check_command, config_of, joint_state, log_refusal, Endpoints, Settings, COMMAND_TOPIC};
 use crate::{Plant, PlantConfig};
 use feed_msgs::sensor_msgs::JointState;
+use feed_ros::scheduling::{self, monotonic_ns, sleep_until};
 use feed_ros::{Logger, NodeClock, NodeShell, Publisher};
 use futures::StreamExt;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -53,6 +54,8 @@ enum Event {
     ReconfigureFailed(String),
     PublishFailed { count: u64, reason: String },
     Progress(LoopStats),
+    /// The loop thread's own priority: Ok(priority) or the reason it was refused.
+    LoopPriority(Result<i32, String>),
 }
 
 /// The loop's own counters.
@@ -94,6 +97,8 @@ struct LoopThread {
     period_ns: i64,
     spin_ns: i64,
     steps: Option<u64>,
+    /// SCHED_FIFO priority of the loop thread (None: as the rest of the node).
+    loop_priority: Option<i32>,
 }
 
 impl LoopThread {
@@ -116,6 +121,9 @@ impl LoopThread {
         // jitter budget of a 1 kHz loop: ask for the tightest wake-ups for this thread.
         // SAFETY: PR_SET_TIMERSLACK takes one integer argument and affects only the calling thread.
         unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong) };
+        if let Some(p) = self.loop_priority {
+            let _ = self.events.try_send(Event::LoopPriority(scheduling::set_current_thread_fifo(p).map(|()| p)));
+        }
         let _ = self.shared.loop_thread.set(std::thread::current());
         let mut jitter = Histogram::new();
         let mut stats = LoopStats::default();
@@ -308,6 +316,9 @@ pub async fn run(
         period_ns,
         spin_ns: secs_to_ns(settings.spin_s),
         steps: settings.steps(period_ns),
+        // One above the node's other threads (thread_priority), so none of them, nor the
+        // controller's at the same priority, can hold the CPU when a deadline comes.
+        loop_priority: (settings.thread_priority > 0).then(|| (settings.thread_priority + 1).min(99) as i32),
     };
     let thread = std::thread::Builder::new()
         .name("feed_plant_loop".into())
@@ -341,6 +352,8 @@ pub async fn run(
                 Event::Reconfigured => log.debug("new parameters applied to the plant"),
                 Event::ReconfigureFailed(e) => log.error(&format!("plant reconfiguration failed, plant unchanged: {e}")),
                 Event::PublishFailed { count, reason } => log.warn(&format!("cannot publish joint_states ({count} failures): {reason}")),
+                Event::LoopPriority(Ok(p)) => log.info(&format!("realtime: loop thread under SCHED_FIFO {p}")),
+                Event::LoopPriority(Err(e)) => log.warn(&format!("realtime: loop thread priority refused ({e}): it runs as the rest of the node")),
                 Event::Progress(s) => log.info(&run_stats(rate_hz, &s, &shared, started.elapsed().as_secs_f64()).log_line()),
             },
             Ok(()) = updates.changed(), if !stopping => {

@@ -14,7 +14,7 @@ pub struct Command {
     /// `header.stamp` in ns: the stamp of the sample it answers.
     pub stamp_ns: i64,
     pub voltage_v: f64,
-    /// Monotonic receipt time ([`monotonic_ns`]).
+    /// Monotonic receipt time ([`feed_ros::scheduling::monotonic_ns`]).
     pub received_ns: i64,
 }
 
@@ -117,40 +117,6 @@ impl SampleRing {
     }
 }
 
-/// CLOCK_MONOTONIC in nanoseconds.
-// time_t and c_long are 32 bits on some targets: the conversions are not useless there.
-#[allow(clippy::useless_conversion)]
-pub fn monotonic_ns() -> i64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: ts is a valid timespec to write into; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    i64::from(ts.tv_sec) * 1_000_000_000 + i64::from(ts.tv_nsec)
-}
-
-/// Sleeps until monotonic time `deadline_ns` (absolute, immune to drift), retrying on signals.
-/// With `spin_ns > 0` it sleeps until `spin_ns` before the deadline and busy-waits the rest.
-/// Returns the wake-up time.
-pub fn sleep_until(deadline_ns: i64, spin_ns: i64) -> i64 {
-    let sleep_to = deadline_ns - spin_ns;
-    let ts = libc::timespec {
-        tv_sec: sleep_to.div_euclid(1_000_000_000) as libc::time_t,
-        tv_nsec: sleep_to.rem_euclid(1_000_000_000) as libc::c_long,
-    };
-    loop {
-        // SAFETY: ts is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
-        let r = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
-        if r != libc::EINTR {
-            break;
-        }
-    }
-    let mut now = monotonic_ns();
-    while now < deadline_ns {
-        std::hint::spin_loop();
-        now = monotonic_ns();
-    }
-    now
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,15 +163,5 @@ mod tests {
         assert_eq!(r.published_at(299_000), Some(299));
         assert_eq!(r.published_at(44 * 1000), Some(44));
         assert_eq!(r.published_at(43 * 1000), None);
-    }
-
-    #[test]
-    fn absolute_sleep_does_not_wake_early() {
-        let start = monotonic_ns();
-        for k in 1..=5 {
-            let deadline = start + k * 2_000_000;
-            let woke = sleep_until(deadline, if k % 2 == 0 { 200_000 } else { 0 });
-            assert!(woke >= deadline);
-        }
     }
 }
