@@ -2,8 +2,9 @@
 //!
 //! Topics (relative, so `__ns` and remaps apply): it publishes `feed/joint_states`
 //! (`sensor_msgs/JointState`, `name: [feed_joint]`, `position: [measured position]`, stamped) and
-//! subscribes `feed/command` (`feed_msgs/DriveCommand`), both reliable keep-last 10 volatile
-//! (rclpy's default). In lockstep mode it also publishes `/clock`.
+//! subscribes `feed/command` (`feed_msgs/DriveCommand`): the publisher reliable keep-last 10
+//! volatile (rclpy's default), the subscription best-effort (`feed_ros::qos::loop_input`, matches
+//! any publisher). In lockstep mode it also publishes `/clock`.
 //!
 //! - [`realtime`]: the plant steps in its own thread at absolute CLOCK_MONOTONIC deadlines; the
 //!   subscription task hands the latest command over through a lock-free slot.

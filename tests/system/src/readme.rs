@@ -17,6 +17,9 @@ use feed_msgs::RosMessage;
 pub enum TopicQos {
     /// `feed_ros::qos::reliable()`: reliable, keep-last 10, volatile (rclpy's default).
     Reliable,
+    /// A loop's per-period input: published reliable (rclpy's default), the loop's subscriber
+    /// best-effort (`feed_ros::qos::loop_input`), the recorder's reliable.
+    LoopInput,
     /// `/clock`: the publisher reliable keep-last 1 (matches rclpy's best-effort time source too).
     Clock,
 }
@@ -25,6 +28,10 @@ impl TopicQos {
     pub fn describe(self) -> &'static str {
         match self {
             TopicQos::Reliable => "reliable, keep last 10, volatile (rclpy's default)",
+            TopicQos::LoopInput => {
+                "published reliable, keep last 10, volatile (rclpy's default); the loop's subscriber best-effort \
+                 (as SensorDataQoS: no acknowledgement per sample), feed_recorder's reliable"
+            }
             TopicQos::Clock => "publisher reliable, keep last 1, volatile; matches best-effort and reliable subscribers",
         }
     }
@@ -72,14 +79,14 @@ pub const JOINT_STATES: Topic = Topic {
     type_name: JointState::TYPE_NAME,
     publisher: "feed_plant_sim (or a real drive)",
     subscribers: "feed_controller, feed_recorder",
-    qos: TopicQos::Reliable,
+    qos: TopicQos::LoopInput,
 };
 pub const COMMAND: Topic = Topic {
     name: "feed/command",
     type_name: DriveCommand::TYPE_NAME,
     publisher: "feed_controller",
     subscribers: "feed_plant_sim (or a real drive), feed_recorder",
-    qos: TopicQos::Reliable,
+    qos: TopicQos::LoopInput,
 };
 pub const CONTROLLER_STATE: Topic = Topic {
     name: "feed/controller_state",
