@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Every benchmark of the project, by hand (not part of tests/run.sh): one release build, then
 #  a) dds_lockstep: lockstep closed loop over DDS, feed_controller and an rclpy echo in its place
-#     (steps/s, sample->command round trip median/p99/max from the plant's stats_file);
-#  b) dds_realtime: real time 1 kHz for 60 s (missed cycles, period jitter);
+#     (steps/s, sample->command round trip median/p99/max from the plant's stats_file), default and
+#     one-CPU setups;
+#  b) dds_realtime: real time 1 kHz for 60 s per row (missed cycles, period jitter), default and
+#     one-CPU setups and the machine's own floor;
 #  c) feed_sim_wall: feed_sim 20 s with friction, executable and library wall time;
 #  and the per-step benches of the crates (feed_controller, feed_plant_sim, feed_bag).
 # Prints a summary table at the end; the full output is in tests/.bench.log.
@@ -53,19 +55,21 @@ echo
 echo "=== summary (full output: tests/.bench.log) ==="
 printf '| %-52s | %14s | %-22s |\n' "figure" "value" "target"
 printf '|%s|%s|%s|\n' "------------------------------------------------------" "----------------" "------------------------"
-row "a) lockstep, feed_controller: steps/s" "$(kv dds_lockstep rust_steps_per_s)" ">= 5000"
-row "a) lockstep, feed_controller: round trip median µs" "$(kv dds_lockstep rust_median_us)" "<= 100"
-row "a) lockstep, feed_controller: round trip p99 µs" "$(kv dds_lockstep rust_p99_us)" "<= 300"
-row "a) lockstep, feed_controller: round trip max µs" "$(kv dds_lockstep rust_max_us)" ""
-row "a) lockstep, rclpy echo: steps/s" "$(kv dds_lockstep py_steps_per_s)" ""
-row "a) lockstep, rclpy echo: round trip median µs" "$(kv dds_lockstep py_median_us)" ""
-row "a) lockstep, rclpy echo: round trip p99 µs" "$(kv dds_lockstep py_p99_us)" ""
-row "a) rclpy / feed_controller median ratio" "$(kv dds_lockstep ratio_median)" ""
-row "b) real time ${realtime_s} s: cycles" "$(kv dds_realtime cycles)" ""
-row "b) real time: missed cycles" "$(kv dds_realtime missed)" "0"
-row "b) real time: period jitter p99 µs" "$(kv dds_realtime jitter_p99_us)" "<= 100"
-row "b) real time: period jitter max µs" "$(kv dds_realtime jitter_max_us)" ""
-row "b) real time: round trip p50 / p99 µs" "$(kv dds_realtime latency_p50_us) / $(kv dds_realtime latency_p99_us)" ""
+row "a) lockstep, one CPU, feed_controller: steps/s" "$(kv dds_lockstep rust_steps_per_s)" ">= 5000"
+row "a) lockstep, one CPU, feed_controller: median µs" "$(kv dds_lockstep rust_median_us)" "<= 100"
+row "a) lockstep, one CPU, feed_controller: p99 µs" "$(kv dds_lockstep rust_p99_us)" "<= 300"
+row "a) lockstep, one CPU, feed_controller: max µs" "$(kv dds_lockstep rust_max_us)" ""
+row "a) lockstep, one CPU, rclpy echo: steps/s" "$(kv dds_lockstep py_steps_per_s)" ""
+row "a) lockstep, one CPU, rclpy echo: median / p99 µs" "$(kv dds_lockstep py_median_us) / $(kv dds_lockstep py_p99_us)" ""
+row "a) lockstep, one CPU, rclpy / feed_controller median" "$(kv dds_lockstep ratio_median)" ""
+row "a) lockstep, default, feed_controller: steps/s" "$(kv dds_lockstep default_rust_steps_per_s)" ""
+row "a) lockstep, default, feed_controller: median / p99" "$(kv dds_lockstep default_rust_median_us) / $(kv dds_lockstep default_rust_p99_us)" ""
+row "a) lockstep, default, rclpy echo: median / p99 µs" "$(kv dds_lockstep default_py_median_us) / $(kv dds_lockstep default_py_p99_us)" ""
+row "b) real time ${realtime_s} s, one CPU: missed cycles" "$(kv dds_realtime missed) of $(kv dds_realtime cycles)" "0"
+row "b) real time, one CPU: period jitter p99 µs" "$(kv dds_realtime jitter_p99_us)" "<= 100"
+row "b) real time, one CPU: round trip p50 / p99 µs" "$(kv dds_realtime latency_p50_us) / $(kv dds_realtime latency_p99_us)" ""
+row "b) real time, machine floor: missed / jitter p99 µs" "$(kv dds_realtime floor_missed) / $(kv dds_realtime floor_jitter_p99_us)" ""
+row "b) real time, default: missed / jitter p99 µs" "$(kv dds_realtime default_missed) / $(kv dds_realtime default_jitter_p99_us)" ""
 row "c) feed_sim 20 s PP, executable median ms" "$(kv feed_sim_wall pole_placement_exe_ms)" ""
 row "c) feed_sim 20 s PP, library median ms" "$(kv feed_sim_wall pole_placement_lib_ms)" ""
 row "c) feed_sim 20 s MRAC, executable median ms" "$(kv feed_sim_wall mrac_exe_ms)" ""

@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use feed_ros::NodeIdentity;
 use ros2_client::entities_info::ParticipantEntitiesInfo;
-use ros2_client::{Context, ContextOptions, MessageTypeName, Node, NodeName, NodeOptions, QosProfile, Subscription};
+use ros2_client::{Context, MessageTypeName, Node, NodeName, NodeOptions, QosProfile, Subscription};
 use rustdds::no_key::DataWriter;
 use rustdds::{CDRSerializerAdapter, QosPolicies};
 use serde::{de::DeserializeOwned, Serialize};
@@ -38,7 +38,10 @@ impl Session {
         let domain = feed_ros::domain_id_from_env().map_err(|e| Error::Usage(e.to_string()))?;
         let identity = NodeIdentity::new(&format!("_feedctl_{}", std::process::id()), namespace, vec![])
             .map_err(|e| Error::Usage(format!("--namespace '{namespace}': {e}")))?;
-        let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(Error::dds("context"))?;
+        // ROS_AUTOMATIC_DISCOVERY_RANGE as the nodes read it, so `LOCALHOST` keeps feedctl on loopback too.
+        let range = feed_ros::DiscoveryRange::from_env().map_err(|e| Error::Usage(e.to_string()))?;
+        let participant = range.participant(domain).map_err(|e| Error::Dds(e.to_string()))?;
+        let ctx = Context::from_domain_participant(participant).map_err(Error::dds("context"))?;
         let name = NodeName::new(identity.namespace(), identity.name()).map_err(Error::dds("node name"))?;
         let options = NodeOptions::new().enable_rosout(false).start_parameter_services(false);
         let mut node = ctx.new_node(name, options).map_err(Error::dds("node"))?;

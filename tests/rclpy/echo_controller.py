@@ -10,7 +10,6 @@ Usage: echo_controller.py [--kp V_PER_M] [--setpoint M] [--limit V]; ROS_DOMAIN_
 Needs the Python environment of tests/setup_python.sh (`source build/env.sh`). Exits 0 on SIGINT/SIGTERM.
 """
 import argparse
-import signal
 import sys
 
 import rclpy
@@ -26,7 +25,9 @@ def main():
     ap.add_argument("--limit", type=float, default=10.0, help="command saturation [V] (default 10)")
     args = ap.parse_args()
 
-    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    # rclpy's own handlers (SIGINT and SIGTERM) wake the executor's wait set; a Python handler would
+    # only run once a sample arrived, so after the plant had gone the echo never left.
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.ALL)
     node = rclpy.create_node("echo_controller")
     pub = node.create_publisher(DriveCommand, "feed/command", 10)
     answered = [0]
@@ -45,11 +46,6 @@ def main():
     executor = SingleThreadedExecutor()
     executor.add_node(node)
 
-    def stop(_signum, _frame):
-        rclpy.try_shutdown()
-
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
     print("echo_controller ready", flush=True)
     try:
         executor.spin()

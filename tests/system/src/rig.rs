@@ -26,7 +26,12 @@ pub fn ros_args(overrides: &[(&str, &str)]) -> Vec<String> {
 
 /// Starts `exe` (found by [`crate::bins::require`]) with [`ros_args`].
 pub fn start(exe: &str, domain: u16, dir: &Path, overrides: &[(&str, &str)]) -> NodeProcess {
-    NodeProcess::start(&crate::bins::require(exe), exe, domain, &ros_args(overrides), dir)
+    start_with_env(exe, domain, dir, overrides, &[])
+}
+
+/// [`start`] with extra environment variables.
+pub fn start_with_env(exe: &str, domain: u16, dir: &Path, overrides: &[(&str, &str)], env: &[(&str, &str)]) -> NodeProcess {
+    NodeProcess::start_with_env(&crate::bins::require(exe), exe, domain, &ros_args(overrides), dir, env)
 }
 
 /// The controller with the paper's params and `overrides`.

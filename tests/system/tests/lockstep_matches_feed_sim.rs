@@ -1,6 +1,8 @@
 //! feed_plant_sim (lockstep) + feed_controller over DDS reproduce feed_sim's library run of the same
 //! setup: every cycle's measured position equal within 1e-9 m (and the command within 1e-9 V).
-//! Domain 10.
+//! Twice: as started by default (domain 10), and in the one-CPU setup of the README (both nodes
+//! `cpu_affinity:=0`, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, best-effort loop inputs), watched by
+//! a peer on the default range (domain 15).
 
 use feed_msgs::msg::ControllerState;
 use feed_system_tests::peer::Peer;
@@ -9,14 +11,27 @@ use feed_system_tests::{rig, scratch_dir};
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-const DOMAIN: u16 = 10;
 const DURATION_S: f64 = 2.0;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn lockstep_matches_feed_sim() {
-    let dir = scratch_dir("lockstep_matches_feed_sim");
-    let mut peer = Peer::new(DOMAIN, "lockstep_recorder");
-    let mut controller = rig::controller(DOMAIN, &dir, rig::PAPER_SINE_PARAMS);
+    check(10, "lockstep_matches_feed_sim", &[], &[]).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn lockstep_on_one_cpu_matches_feed_sim() {
+    check(15, "lockstep_on_one_cpu_matches_feed_sim", &[("cpu_affinity", "0")], &[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).await;
+}
+
+/// A node's own overrides, then those of the setup.
+fn with<'a>(own: &[(&'a str, &'a str)], both: &[(&'a str, &'a str)]) -> Vec<(&'a str, &'a str)> {
+    own.iter().chain(both).copied().collect()
+}
+
+async fn check(domain: u16, name: &str, both: rig::Overrides<'_>, env: &[(&str, &str)]) {
+    let dir = scratch_dir(name);
+    let mut peer = Peer::new(domain, "lockstep_recorder");
+    let mut controller = rig::start_with_env("feed_controller", domain, &dir, &with(rig::PAPER_SINE_PARAMS, both), env);
     // Reliable, deep history: 2 s at 1 kHz is 2001 states; the writer is reliable too.
     let states = peer
         .record::<ControllerState>(&CONTROLLER_STATE.absolute(), &feed_ros::qos::reliable_depth(10_000), 1)
@@ -25,10 +40,12 @@ async fn lockstep_matches_feed_sim() {
     let stats_path = dir.join("plant_stats.json");
     let duration = DURATION_S.to_string();
     let stats_arg = stats_path.display().to_string();
-    let mut plant = rig::plant(
-        DOMAIN,
+    let mut plant = rig::start_with_env(
+        "feed_plant_sim",
+        domain,
         &dir,
-        &[("mode", "lockstep"), ("duration_s", &duration), ("stats_file", &stats_arg)],
+        &with(&[("mode", "lockstep"), ("duration_s", &duration), ("stats_file", &stats_arg)], both),
+        env,
     );
     let status = plant.wait_exit(Duration::from_secs(120)).unwrap_or_else(|e| panic!("{e}\n{}", controller.log_tail(30)));
     assert!(status.success(), "feed_plant_sim exited with {status}\n{}", plant.log_tail(30));
@@ -89,7 +106,7 @@ async fn lockstep_matches_feed_sim() {
     assert_eq!(stats.mode, "lockstep");
     assert_eq!(stats.cycles, steps as u64, "plant cycles");
     eprintln!(
-        "lockstep_matches_feed_sim: {steps} samples equal; worst |Δposition| {worst_pos:e} m, |Δcommand| {worst_cmd:e} V, \
+        "{name}: {steps} samples equal; worst |Δposition| {worst_pos:e} m, |Δcommand| {worst_cmd:e} V, \
          |Δreference| {worst_ref:e} m; {:.0} steps/s over DDS, {} resends",
         stats.steps_per_s, stats.resends
     );
