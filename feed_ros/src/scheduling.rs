@@ -57,15 +57,13 @@ pub fn apply(cpu: Option<usize>, fifo_priority: Option<i32>) -> Result<Applied, 
     }
     let mut priority_refused = None;
     if let Some(priority) = fifo_priority {
-        let param = libc::sched_param { sched_priority: priority };
         for &tid in &tids {
-            // SAFETY: `param` is a valid sched_param.
-            if unsafe { libc::sched_setscheduler(tid, libc::SCHED_FIFO, &param) } != 0 {
-                let e = std::io::Error::last_os_error();
-                if e.raw_os_error() != Some(libc::ESRCH) {
+            match set_fifo(tid, priority) {
+                Err(e) if e.raw_os_error() != Some(libc::ESRCH) => {
                     priority_refused = Some(e.to_string());
                     break;
                 }
+                _ => {}
             }
         }
     }
@@ -74,10 +72,15 @@ pub fn apply(cpu: Option<usize>, fifo_priority: Option<i32>) -> Result<Applied, 
 
 /// Puts the calling thread under SCHED_FIFO at `priority`.
 pub fn set_current_thread_fifo(priority: i32) -> Result<(), String> {
+    set_fifo(0, priority).map_err(|e| e.to_string())
+}
+
+/// SCHED_FIFO at `priority` for thread `tid` (0: the calling thread).
+fn set_fifo(tid: libc::pid_t, priority: i32) -> std::io::Result<()> {
     let param = libc::sched_param { sched_priority: priority };
-    // SAFETY: `param` is a valid sched_param; pid 0 is the calling thread.
-    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
-        return Err(std::io::Error::last_os_error().to_string());
+    // SAFETY: `param` is a valid sched_param.
+    if unsafe { libc::sched_setscheduler(tid, libc::SCHED_FIFO, &param) } != 0 {
+        return Err(std::io::Error::last_os_error());
     }
     Ok(())
 }
