@@ -45,6 +45,11 @@ const fn double(
     ParamSpec { name, default: Value::Double(default), range, unit, description, runtime }
 }
 
+/// mode=realtime: the part of a period the plant waits for the answer to its sample before it
+/// steps with the previous command instead (a missed cycle). Outside the node feature, so the
+/// real-time benchmark's machine floor counts misses by the same bound.
+pub const ANSWER_WAIT_FRACTION: f64 = 0.9;
+
 /// Every feed_plant_sim parameter. Names fixed by INTERFACE.md: mode, rate_hz, friction.coulomb,
 /// friction.stribeck, gain_scale, quantization.
 pub static PARAMS: ParamTable = ParamTable {

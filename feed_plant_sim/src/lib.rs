@@ -28,7 +28,7 @@ pub mod noise;
 #[cfg(feature = "node")]
 pub mod node;
 
-pub use config::{ConfigError, PlantConfig, PlantMode, PARAMS, PAPER_A0_PER_S2, PAPER_A1_PER_S, PAPER_B0_MM_PER_S3_V};
+pub use config::{ConfigError, PlantConfig, PlantMode, ANSWER_WAIT_FRACTION, PARAMS, PAPER_A0_PER_S2, PAPER_A1_PER_S, PAPER_B0_MM_PER_S3_V};
 
 use discretize::{zoh_discretize, LtiError};
 use friction::{Friction, FrictionPhase};

@@ -2,11 +2,11 @@
 
 use crate::clock::{Clock, NodeClock};
 use crate::discovery::DiscoveryRange;
-use crate::scheduling;
 use crate::error::{NameError, ShellError, StartError};
 use crate::logging::{Level, Logger};
 use crate::names::{NodeIdentity, Remap};
 use crate::params::{ParamCore, ParamServers, ParamTask, Validator};
+use crate::scheduling;
 use feed_params::scheduling::{CPU_AFFINITY, THREAD_PRIORITY};
 use feed_params::{load_params_file_for, parse_ros_args, ParamSet, ParamTable, Value};
 use futures::StreamExt;

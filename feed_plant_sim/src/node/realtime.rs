@@ -19,7 +19,7 @@
 use super::slot::{CommandSlot, SampleRing};
 use super::stats::{Histogram, RunStats, Summary};
 use super::{check_command, config_of, joint_state, log_refusal, Endpoints, Settings, COMMAND_TOPIC};
-use crate::{Plant, PlantConfig};
+use crate::{Plant, PlantConfig, ANSWER_WAIT_FRACTION};
 use feed_msgs::sensor_msgs::JointState;
 use feed_ros::scheduling::{self, monotonic_ns, sleep_until};
 use feed_ros::{Logger, NodeClock, NodeShell, Publisher};
@@ -68,9 +68,6 @@ struct LoopStats {
     plant_time_s: f64,
 }
 
-/// The part of a period the plant waits for the answer to its sample before it steps with the
-/// previous command instead (a missed cycle).
-const ANSWER_WAIT_FRACTION: f64 = 0.9;
 
 /// Waits until the slot holds the answer to `stamp_ns` or the monotonic clock reaches `until_ns`.
 /// The thread parks (the subscription task unparks it on every command): no polling, the

@@ -23,7 +23,7 @@ use std::time::Duration;
 
 const PERIOD_NS: i64 = 1_000_000;
 /// The plant waits this part of a period for the answer to its sample.
-const ANSWER_WINDOW_NS: i64 = PERIOD_NS * 9 / 10;
+const ANSWER_WINDOW_NS: i64 = (PERIOD_NS as f64 * feed_plant_sim::ANSWER_WAIT_FRACTION) as i64;
 
 struct Setup {
     name: &'static str,
