@@ -74,6 +74,10 @@ row "c) feed_sim 20 s PP, executable median ms" "$(kv feed_sim_wall pole_placeme
 row "c) feed_sim 20 s PP, library median ms" "$(kv feed_sim_wall pole_placement_lib_ms)" ""
 row "c) feed_sim 20 s MRAC, executable median ms" "$(kv feed_sim_wall mrac_exe_ms)" ""
 row "c) feed_sim 20 s MRAC, library median ms" "$(kv feed_sim_wall mrac_lib_ms)" ""
+row "d) recorder 1 kHz x 3 topics, one CPU: % of a core" "$(kv recorder_cost one_cpu_pct)" "< 5"
+row "d) RustDDS floor (take and drop), one CPU: %" "$(kv recorder_cost one_cpu_floor_pct)" ""
+row "d) recorder / RustDDS floor, default: %" "$(kv recorder_cost default_pct) / $(kv recorder_cost default_floor_pct)" ""
+row "d) recorder's writer path: msg/s" "$(kv recorder_cost writer_msg_per_s)" ">= 200000"
 echo
 echo "per-step benches of the crates:"
 grep -E 'ns/step|ns/msg|MB/s|msg/s|µs|CPU' "$log" | grep -v -E '^(BENCH|\|)' | grep -v -E 'targets|round trip|dds_' | sed 's/^/  /' || true

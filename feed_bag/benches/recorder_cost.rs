@@ -7,9 +7,12 @@
 //!    (ROS_DOMAIN_ID 86): its CPU time from /proc/<pid>/stat before/after the measured window,
 //!    and getrusage(RUSAGE_CHILDREN) for its whole life. Prints % of one core. Twice: default, then
 //!    recorder and publisher on CPU 0 with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (domain 87).
+//! 3. The RustDDS floor, in both setups: this binary as a bare ros2-client node with the same three
+//!    reliable subscriptions (same QoS, same take period) that takes every sample and drops
+//!    it. No recorder on RustDDS can cost less; `recorder − floor` is what feed_recorder itself adds.
 //!
-//! Run: cargo bench -p feed_bag --bench recorder_cost [-- MESSAGES [SECONDS]]
-//! (defaults 1,000,000 messages and a 10 s window).
+//! Run: cargo bench -p feed_bag --bench recorder_cost [-- MESSAGES [SECONDS [ROUNDS]]]
+//! (defaults 1,000,000 messages, a 10 s window, 3 rounds; medians are reported).
 use byteorder::LittleEndian;
 use feed_bag::recorder::{spawn_writer, topic_info, Item, RawCdr};
 use feed_bag::{BagOptions, BagReader, BagWriter};
@@ -85,12 +88,11 @@ fn rusage(who: libc::c_int) -> f64 {
     t(u.ru_utime) + t(u.ru_stime)
 }
 
-fn writer_path(n: u64) {
+/// Returns messages per second through the writer path.
+fn writer_path(n: u64) -> f64 {
     let dir = tmp("writer");
     let mut w = BagWriter::create(&dir, BagOptions::default()).expect("create bag");
-    let names = ["/feed/joint_states", "/feed/command", "/feed/controller_state"];
-    let types = [JointState::TYPE_NAME, DriveCommand::TYPE_NAME, ControllerState::TYPE_NAME];
-    let ids: Vec<_> = (0..3).map(|i| w.add_topic(topic_info(names[i], types[i]).unwrap()).unwrap()).collect();
+    let ids: Vec<_> = (0..3).map(|i| w.add_topic(topic_info(TOPICS[i], TYPES[i]).unwrap()).unwrap()).collect();
     // Payloads as DDS hands them over (no encapsulation header), 1000 distinct per topic.
     let payloads: Vec<Vec<Vec<u8>>> = (0..3)
         .map(|i| {
@@ -112,15 +114,15 @@ fn writer_path(n: u64) {
     let start = Instant::now();
     let writer = spawn_writer(w, rx, Duration::from_secs(1));
     let t0 = feed_bag::recorder::now_ns();
-    // Batches of 30, as the node's receive task sends them at 1 kHz x 3 topics every 10 ms.
-    let mut batch = Vec::with_capacity(30);
+    // Batches of 150, as the node's receive task sends them at 1 kHz x 3 topics every 50 ms.
+    let mut batch = Vec::with_capacity(150);
     for k in 0..n {
         let topic = (k % 3) as usize;
         let payload = &payloads[topic][((k / 3) % 1000) as usize];
         let (raw, _) = cdr_encoding::from_bytes::<RawCdr, LittleEndian>(payload).expect("capture");
         batch.push(Item { topic: ids[topic], log_time_ns: t0 + k * 333_333, data: raw.0 });
-        if batch.len() == 30 || k + 1 == n {
-            tx.send(std::mem::replace(&mut batch, Vec::with_capacity(30))).expect("writer alive");
+        if batch.len() == 150 || k + 1 == n {
+            tx.send(std::mem::replace(&mut batch, Vec::with_capacity(150))).expect("writer alive");
         }
     }
     drop(tx);
@@ -138,30 +140,120 @@ fn writer_path(n: u64) {
     );
     assert_eq!(BagReader::open(&dir).unwrap().message_count(), n, "messages read back");
     let _ = std::fs::remove_dir_all(&dir);
+    n as f64 / secs
 }
 
-/// `one_cpu`: the recorder (`cpu_affinity:=0`) and this publishing process on CPU 0, both with
+/// What listens to the 1 kHz loop while its CPU time is measured.
+#[derive(Clone, Copy, PartialEq)]
+enum Subject {
+    /// The feed_recorder binary, writing a bag.
+    Recorder,
+    /// This binary as a bare ros2-client node that takes and drops ([`rustdds_floor`]).
+    Floor,
+}
+
+const TOPICS: [&str; 3] = ["/feed/joint_states", "/feed/command", "/feed/controller_state"];
+const TYPES: [&str; 3] = [JointState::TYPE_NAME, DriveCommand::TYPE_NAME, ControllerState::TYPE_NAME];
+
+/// A sample taken and dropped without reading its bytes: the cheapest decode RustDDS allows.
+struct Discard;
+
+impl<'de> serde::Deserialize<'de> for Discard {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Discard, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Discard;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("anything")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, _: A) -> Result<Discard, A::Error> {
+                Ok(Discard)
+            }
+        }
+        d.deserialize_tuple(0, V)
+    }
+}
+
+/// The child process of [`Subject::Floor`]: the recorder's three subscriptions (same QoS, same
+/// take period, a node with rosout as the shell makes it) and nothing else. Prints `recording`
+/// once subscribed and `taken A B C` once it has `expected` samples per topic (or after 60 s).
+fn rustdds_floor(domain: u16, one_cpu: bool, expected: u64) {
+    let range = if one_cpu {
+        feed_ros::scheduling::apply(Some(0), None).expect("pin the floor to CPU 0");
+        feed_ros::DiscoveryRange::Localhost
+    } else {
+        feed_ros::DiscoveryRange::Subnet
+    };
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+    rt.block_on(async move {
+        let ctx = Context::from_domain_participant(range.participant(domain).unwrap()).unwrap();
+        let options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
+        let mut node = ctx.new_node(NodeName::new("/", "rustdds_floor").unwrap(), options).unwrap();
+        let spinner = node.spinner().unwrap();
+        tokio::spawn(async move {
+            let _ = spinner.spin().await;
+        });
+        let qos = feed_ros::qos::reliable_depth(feed_bag::recorder::SUBSCRIPTION_DEPTH);
+        let subs: Vec<_> = (0..3)
+            .map(|i| {
+                let (pkg, t) = TYPES[i].split_once("/msg/").unwrap();
+                let topic = node.create_topic(&Name::parse(TOPICS[i]).unwrap(), MessageTypeName::new(pkg, t), &qos).unwrap();
+                node.create_subscription::<Discard>(&topic, Some(qos.clone())).unwrap()
+            })
+            .collect();
+        println!("recording floor ({} topics)", subs.len());
+        let mut taken = [0u64; 3];
+        let mut tick = tokio::time::interval(feed_bag::recorder::receive_period(feed_bag::BagOptions::default().chunk_max_duration));
+        let give_up = Instant::now() + Duration::from_secs(60);
+        while taken.iter().any(|n| *n < expected) && Instant::now() < give_up {
+            tick.tick().await;
+            for (n, s) in taken.iter_mut().zip(&subs) {
+                while let Ok(Some(_)) = s.take() {
+                    *n += 1;
+                }
+            }
+        }
+        println!("taken {} {} {}", taken[0], taken[1], taken[2]);
+    });
+}
+
+/// `one_cpu`: the subject (`cpu_affinity:=0`) and this publishing process on CPU 0, both with
 /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, as a loop on one machine runs (README).
-async fn node_cpu(seconds: u64, one_cpu: bool) {
-    let domain = if one_cpu { 87u16 } else { 86 };
+/// Returns the subject's CPU share in % of one core.
+async fn node_cpu(seconds: u64, one_cpu: bool, subject: Subject) -> f64 {
+    let domain = 86 + u16::from(one_cpu) + 2 * u16::from(subject == Subject::Floor);
     let dir = tmp(if one_cpu { "node_one_cpu" } else { "node" });
     let children_before = rusage(libc::RUSAGE_CHILDREN);
-    let mut args = vec!["--ros-args".to_string(), "-p".into(), format!("output:={}", dir.display())];
+    let warmup = 1000u64;
+    let total = warmup + 1000 * seconds;
     let range = if one_cpu {
-        args.extend(["-p".into(), "cpu_affinity:=0".into()]);
         feed_ros::scheduling::apply(Some(0), None).expect("pin the publisher to CPU 0");
         feed_ros::DiscoveryRange::Localhost
     } else {
         feed_ros::DiscoveryRange::Subnet
     };
-    let mut child = Command::new(env!("CARGO_BIN_EXE_feed_recorder"))
-        .args(&args)
+    let mut command = match subject {
+        Subject::Recorder => {
+            let mut c = Command::new(env!("CARGO_BIN_EXE_feed_recorder"));
+            c.args(["--ros-args", "-p", &format!("output:={}", dir.display())]);
+            if one_cpu {
+                c.args(["-p", "cpu_affinity:=0"]);
+            }
+            c
+        }
+        Subject::Floor => {
+            let mut c = Command::new(std::env::current_exe().unwrap());
+            c.args(["rustdds-floor", &domain.to_string(), &u8::from(one_cpu).to_string(), &total.to_string()]);
+            c
+        }
+    };
+    let mut child = command
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", range.name())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
-        .expect("start feed_recorder");
+        .expect("start the subject");
     let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
     let first = lines.next().expect("a line").expect("stdout");
     assert!(first.starts_with("recording "), "{first}");
@@ -177,21 +269,19 @@ async fn node_cpu(seconds: u64, one_cpu: bool) {
         let (pkg, t) = ty.split_once("/msg/").unwrap();
         node.create_topic(&Name::parse(name).unwrap(), MessageTypeName::new(pkg, t), &qos).unwrap()
     };
-    let t1 = topic(&mut node, "/feed/joint_states", JointState::TYPE_NAME);
-    let t2 = topic(&mut node, "/feed/command", DriveCommand::TYPE_NAME);
-    let t3 = topic(&mut node, "/feed/controller_state", ControllerState::TYPE_NAME);
+    let t1 = topic(&mut node, TOPICS[0], TYPES[0]);
+    let t2 = topic(&mut node, TOPICS[1], TYPES[1]);
+    let t3 = topic(&mut node, TOPICS[2], TYPES[2]);
     let p1 = node.create_publisher::<JointState>(&t1, Some(qos.clone())).unwrap();
     let p2 = node.create_publisher::<DriveCommand>(&t2, Some(qos.clone())).unwrap();
     let p3 = node.create_publisher::<ControllerState>(&t3, Some(qos.clone())).unwrap();
     let deadline = Instant::now() + Duration::from_secs(20);
     while [p1.get_subscription_count(&node), p2.get_subscription_count(&node), p3.get_subscription_count(&node)].contains(&0) {
-        assert!(Instant::now() < deadline, "recorder did not match the publishers");
+        assert!(Instant::now() < deadline, "the subject did not match the publishers");
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
 
     let mut tick = tokio::time::interval(Duration::from_millis(1));
-    let warmup = 1000u64;
-    let total = warmup + 1000 * seconds;
     let (mut before, mut self_before, mut wall) = (0.0, 0.0, Instant::now());
     let mut failed = 0u64;
     let mut threads_before = Default::default();
@@ -212,27 +302,36 @@ async fn node_cpu(seconds: u64, one_cpu: bool) {
     let self_after = rusage(libc::RUSAGE_SELF);
     let wall = wall.elapsed().as_secs_f64();
 
-    // Let the recorder finish and check it recorded what was sent.
+    // Let the subject finish and check it got what was sent.
     let deadline = Instant::now() + Duration::from_secs(20);
-    loop {
-        let n = BagReader::open(&dir)
-            .map(|r| ["/feed/joint_states", "/feed/command", "/feed/controller_state"]
-                .map(|t| r.topics().iter().find(|x| x.name == t).map_or(0, |x| x.message_count)))
-            .unwrap_or([0; 3]);
-        if n.iter().sum::<u64>() + failed == 3 * total {
-            break;
+    match subject {
+        Subject::Recorder => {
+            loop {
+                let n = BagReader::open(&dir)
+                    .map(|r| TOPICS.map(|t| r.topics().iter().find(|x| x.name == t).map_or(0, |x| x.message_count)))
+                    .unwrap_or([0; 3]);
+                if n.iter().sum::<u64>() + failed == 3 * total {
+                    break;
+                }
+                assert!(Instant::now() < deadline, "recorded {n:?} of {total} per topic ({failed} publishes failed)");
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
         }
-        assert!(Instant::now() < deadline, "recorded {n:?} of {total} per topic ({failed} publishes failed)");
-        tokio::time::sleep(Duration::from_millis(100)).await;
+        Subject::Floor => {
+            let last = lines.next().expect("the floor's count").expect("stdout");
+            let n: Vec<u64> = last.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
+            assert_eq!(n.iter().sum::<u64>() + failed, 3 * total, "floor took {n:?} of {total} per topic");
+        }
     }
-    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
     let status = child.wait().unwrap();
-    assert!(status.success(), "recorder exit {status:?}");
+    assert!(status.success(), "subject exit {status:?}");
     let lifetime = rusage(libc::RUSAGE_CHILDREN) - children_before;
     let share = (after - before) / wall * 100.0;
     println!(
-        "feed_recorder at 1 kHz x 3 topics{}: {:.3} s CPU in {wall:.2} s = {share:.2} % of one core \
+        "{} at 1 kHz x 3 topics{}: {:.3} s CPU in {wall:.2} s = {share:.2} % of one core \
          (whole life incl. start-up and finish: {lifetime:.2} s CPU); publisher process {:.1} %; {failed} publishes failed",
+        if subject == Subject::Floor { "RustDDS floor (take and drop)" } else { "feed_recorder" },
         if one_cpu { ", one CPU + LOCALHOST" } else { ", default" },
         after - before,
         (self_after - self_before) / wall * 100.0
@@ -251,15 +350,52 @@ async fn node_cpu(seconds: u64, one_cpu: bool) {
     }
     println!("  load average during the run: {load} on {} CPUs", std::thread::available_parallelism().map_or(0, |n| n.get()));
     let _ = std::fs::remove_dir_all(&dir);
+    share
 }
 
 fn main() {
-    let mut args = std::env::args().skip(1).filter_map(|a| a.parse::<u64>().ok());
+    let argv: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    if argv.first().map(String::as_str) == Some("rustdds-floor") {
+        let num = |i: usize| argv[i].parse::<u64>().expect("rustdds-floor DOMAIN ONE_CPU EXPECTED");
+        return rustdds_floor(num(1) as u16, num(2) == 1, num(3));
+    }
+    let mut args = argv.iter().filter_map(|a| a.parse::<u64>().ok());
     let n = args.next().unwrap_or(1_000_000);
     let seconds = args.next().unwrap_or(10);
-    writer_path(n);
+    let rounds = args.next().unwrap_or(3).max(1) as usize;
+    let writer = writer_path(n);
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
-    rt.block_on(node_cpu(seconds, false));
+    // Recorder and floor alternate, so both see the same host noise; the medians are compared.
+    let measure = |one_cpu| {
+        let mut runs = [Vec::new(), Vec::new()];
+        for _ in 0..rounds {
+            for (i, s) in [Subject::Recorder, Subject::Floor].into_iter().enumerate() {
+                runs[i].push(rt.block_on(node_cpu(seconds, one_cpu, s)));
+            }
+        }
+        runs.map(|mut r| {
+            r.sort_by(f64::total_cmp);
+            (r[r.len() / 2], r[0], r[r.len() - 1])
+        })
+    };
+    let [default, default_floor] = measure(false);
     // Last: it pins this process.
-    rt.block_on(node_cpu(seconds, true));
+    let [one_cpu, one_cpu_floor] = measure(true);
+    let show = |(median, lo, hi): (f64, f64, f64)| format!("{median:.2} % (range {lo:.2}-{hi:.2})");
+    println!("\nmedians of {rounds} rounds of {seconds} s:");
+    println!("  one CPU + LOCALHOST: feed_recorder {}, RustDDS floor {}", show(one_cpu), show(one_cpu_floor));
+    println!("  default:             feed_recorder {}, RustDDS floor {}", show(default), show(default_floor));
+    println!(
+        "targets: writer path {writer:.0} msg/s >= 200,000 {}; one CPU {:.2} % < 5 % {} \
+         (the RustDDS floor alone is {:.2} %; feed_recorder adds {:.2} %)",
+        if writer >= 200_000.0 { "meets" } else { "MISSES" },
+        one_cpu.0,
+        if one_cpu.0 < 5.0 { "meets" } else { "MISSES" },
+        one_cpu_floor.0,
+        one_cpu.0 - one_cpu_floor.0,
+    );
+    println!(
+        "BENCH recorder_cost writer_msg_per_s={writer:.0} one_cpu_pct={:.2} one_cpu_floor_pct={:.2} default_pct={:.2} default_floor_pct={:.2}",
+        one_cpu.0, one_cpu_floor.0, default.0, default_floor.0
+    );
 }

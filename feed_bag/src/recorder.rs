@@ -3,12 +3,13 @@
 //!
 //! Layout of the running node:
 //! - one subscription per topic (reliable, keep-last [`SUBSCRIPTION_DEPTH`]); one tokio task
-//!   takes what every subscription holds each [`RECEIVE_PERIOD`] and sends the batch of
+//!   takes what every subscription holds each [`receive_period`] and sends the batch of
 //!   `(topic, receive time, bytes)` into an unbounded channel, so receiving never waits for
 //!   the disk;
 //! - one writer thread ([`spawn_writer`]) owns the [`BagWriter`]; it closes a chunk once it spans
-//!   `chunk_max_duration_s` of log time, and also when the topics go quiet that long, so a
-//!   SIGKILL loses at most the last chunk (`feed_bag repair BAG` restores the rest);
+//!   `chunk_max_duration_s` of log time, and also one receive period earlier than that on its own
+//!   clock, so a SIGKILL loses at most `chunk_max_duration_s` of data: the open chunk and the
+//!   batch not yet handed over (`feed_bag repair BAG` restores the rest);
 //! - SIGINT/SIGTERM: the task takes what DDS still holds, the writer drains the channel,
 //!   writes the summary and metadata.yaml, and the node prints the bag's path.
 //!
@@ -424,23 +425,32 @@ struct Receiver {
     subscription: feed_ros::Subscription<RawCdr>,
 }
 
-/// How often the receive task takes what arrived. Samples carry RustDDS's receive time, so
-/// batching does not move log times; at 1 kHz a topic holds 10 samples per period, far below
-/// [`SUBSCRIPTION_DEPTH`]. Waking per sample (async streams) cost several times more CPU: one
-/// cross-thread waker hand-over and one channel wake-up per message.
-pub const RECEIVE_PERIOD: Duration = Duration::from_millis(10);
+/// The longest the receive task waits between takes. Samples carry RustDDS's receive time, so
+/// batching does not move log times; at 1 kHz a topic holds 50 samples per period, far below
+/// [`SUBSCRIPTION_DEPTH`]. Each period wakes two threads (the receive task, the writer), and on a
+/// VM a wake-up costs tens of µs: at 1 kHz × 3 topics the recorder's own threads took 3.8 % of a
+/// core with a 10 ms period and 2.3 % with 50 ms (recorder_cost bench). Waking per sample (async
+/// streams) cost several times more again.
+pub const RECEIVE_PERIOD: Duration = Duration::from_millis(50);
 
-/// Every [`RECEIVE_PERIOD`] takes all samples of every subscription and sends them to the
+/// The receive period for a chunk bound: [`RECEIVE_PERIOD`], or a quarter of the bound if that is
+/// shorter, so that the batch in hand stays a small part of what a SIGKILL may lose.
+pub fn receive_period(chunk_max_duration: Duration) -> Duration {
+    RECEIVE_PERIOD.min(chunk_max_duration / 4)
+}
+
+/// Every `period` takes all samples of every subscription and sends them to the
 /// writer as one batch; once `stop` flips, takes what DDS still holds and returns the number of
 /// samples per topic that could not be taken.
 async fn receive(
     receivers: Vec<Receiver>,
+    period: Duration,
     tx: mpsc::Sender<Vec<Item>>,
     mut stop: tokio::sync::watch::Receiver<bool>,
     logger: feed_ros::Logger,
 ) -> Vec<(String, u64)> {
     let mut errors = vec![0u64; receivers.len()];
-    let mut tick = tokio::time::interval(RECEIVE_PERIOD);
+    let mut tick = tokio::time::interval(period);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut batch: Vec<Item> = Vec::new();
     loop {
@@ -525,10 +535,14 @@ pub async fn run(argv: impl IntoIterator<Item = String>) -> Result<Recording, Re
         receivers.push(Receiver { name: full.clone(), id, subscription });
     }
 
+    // A sample waits up to one period in the receive task before the writer sees it, so the
+    // writer closes its chunks one period early: what a SIGKILL loses stays within the bound.
     let (tx, rx) = mpsc::channel::<Vec<Item>>();
-    let writer_thread = spawn_writer(writer, rx, config.options.chunk_max_duration);
+    let chunk_max = config.options.chunk_max_duration;
+    let period = receive_period(chunk_max);
+    let writer_thread = spawn_writer(writer, rx, chunk_max - period);
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
-    let task = tokio::spawn(receive(receivers, tx, stop_rx, logger.clone()));
+    let task = tokio::spawn(receive(receivers, period, tx, stop_rx, logger.clone()));
     let names: Vec<&str> = resolved.iter().map(|(_, f)| f.as_str()).collect();
     println!("recording {} ({} topics)", dir.display(), names.len());
     logger.info(&format!("recording {} into {}", names.join(", "), dir.display()));
@@ -628,6 +642,17 @@ mod tests {
         assert!(topic_info("/t", "std_msgs/msg/String").is_none());
         for (name, ty) in DEFAULT_TOPICS {
             assert_eq!(known_type_of(name), Some(*ty), "{name}");
+        }
+    }
+
+    #[test]
+    fn receive_period_is_a_small_part_of_the_chunk_bound() {
+        assert_eq!(receive_period(Duration::from_secs(1)), RECEIVE_PERIOD);
+        assert_eq!(receive_period(Duration::from_millis(100)), Duration::from_millis(25));
+        for ms in [1, 7, 199, 200, 201, 1000, 3_600_000] {
+            let chunk = Duration::from_millis(ms);
+            let p = receive_period(chunk);
+            assert!(p > Duration::ZERO && p <= chunk / 4 && p <= RECEIVE_PERIOD, "{ms} ms: {p:?}");
         }
     }
 
