@@ -114,15 +114,16 @@ fn writer_path(n: u64) -> f64 {
     let start = Instant::now();
     let writer = spawn_writer(w, rx, Duration::from_secs(1));
     let t0 = feed_bag::recorder::now_ns();
-    // Batches of 150, as the node's receive task sends them at 1 kHz x 3 topics every 50 ms.
-    let mut batch = Vec::with_capacity(150);
+    // Batches as the node's receive task sends them at 1 kHz x 3 topics, one per receive period.
+    let batch_len = 3 * feed_bag::recorder::RECEIVE_PERIOD.as_millis() as usize;
+    let mut batch = Vec::with_capacity(batch_len);
     for k in 0..n {
         let topic = (k % 3) as usize;
         let payload = &payloads[topic][((k / 3) % 1000) as usize];
         let (raw, _) = cdr_encoding::from_bytes::<RawCdr, LittleEndian>(payload).expect("capture");
         batch.push(Item { topic: ids[topic], log_time_ns: t0 + k * 333_333, data: raw.0 });
-        if batch.len() == 150 || k + 1 == n {
-            tx.send(std::mem::replace(&mut batch, Vec::with_capacity(150))).expect("writer alive");
+        if batch.len() == batch_len || k + 1 == n {
+            tx.send(std::mem::replace(&mut batch, Vec::with_capacity(batch_len))).expect("writer alive");
         }
     }
     drop(tx);
@@ -155,6 +156,23 @@ enum Subject {
 const TOPICS: [&str; 3] = ["/feed/joint_states", "/feed/command", "/feed/controller_state"];
 const TYPES: [&str; 3] = [JointState::TYPE_NAME, DriveCommand::TYPE_NAME, ControllerState::TYPE_NAME];
 
+/// The setup of this process: in the one-CPU setup it is pinned to CPU 0 and discovers on
+/// LOCALHOST only, as a loop on one machine runs (README).
+fn setup(one_cpu: bool) -> feed_ros::DiscoveryRange {
+    if one_cpu {
+        feed_ros::scheduling::apply(Some(0), None).expect("pin this process to CPU 0");
+        feed_ros::DiscoveryRange::Localhost
+    } else {
+        feed_ros::DiscoveryRange::Subnet
+    }
+}
+
+/// The name and type of topic `i` of [`TOPICS`], as `create_topic` takes them.
+fn topic(i: usize) -> (Name, MessageTypeName) {
+    let (pkg, t) = TYPES[i].split_once("/msg/").unwrap();
+    (Name::parse(TOPICS[i]).unwrap(), MessageTypeName::new(pkg, t))
+}
+
 /// A sample taken and dropped without reading its bytes: the cheapest decode RustDDS allows.
 struct Discard;
 
@@ -178,12 +196,7 @@ impl<'de> serde::Deserialize<'de> for Discard {
 /// take period, a node with rosout as the shell makes it) and nothing else. Prints `recording`
 /// once subscribed and `taken A B C` once it has `expected` samples per topic (or after 60 s).
 fn rustdds_floor(domain: u16, one_cpu: bool, expected: u64) {
-    let range = if one_cpu {
-        feed_ros::scheduling::apply(Some(0), None).expect("pin the floor to CPU 0");
-        feed_ros::DiscoveryRange::Localhost
-    } else {
-        feed_ros::DiscoveryRange::Subnet
-    };
+    let range = setup(one_cpu);
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
     rt.block_on(async move {
         let ctx = Context::from_domain_participant(range.participant(domain).unwrap()).unwrap();
@@ -196,9 +209,9 @@ fn rustdds_floor(domain: u16, one_cpu: bool, expected: u64) {
         let qos = feed_ros::qos::reliable_depth(feed_bag::recorder::SUBSCRIPTION_DEPTH);
         let subs: Vec<_> = (0..3)
             .map(|i| {
-                let (pkg, t) = TYPES[i].split_once("/msg/").unwrap();
-                let topic = node.create_topic(&Name::parse(TOPICS[i]).unwrap(), MessageTypeName::new(pkg, t), &qos).unwrap();
-                node.create_subscription::<Discard>(&topic, Some(qos.clone())).unwrap()
+                let (name, ty) = topic(i);
+                let t = node.create_topic(&name, ty, &qos).unwrap();
+                node.create_subscription::<Discard>(&t, Some(qos.clone())).unwrap()
             })
             .collect();
         println!("recording floor ({} topics)", subs.len());
@@ -217,8 +230,8 @@ fn rustdds_floor(domain: u16, one_cpu: bool, expected: u64) {
     });
 }
 
-/// `one_cpu`: the subject (`cpu_affinity:=0`) and this publishing process on CPU 0, both with
-/// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, as a loop on one machine runs (README).
+/// `one_cpu`: the subject (`cpu_affinity:=0`) and this publishing process in the one-CPU
+/// [`setup`], the subject told ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST too.
 /// Returns the subject's CPU share in % of one core.
 async fn node_cpu(seconds: u64, one_cpu: bool, subject: Subject) -> f64 {
     let domain = 86 + u16::from(one_cpu) + 2 * u16::from(subject == Subject::Floor);
@@ -226,12 +239,7 @@ async fn node_cpu(seconds: u64, one_cpu: bool, subject: Subject) -> f64 {
     let children_before = rusage(libc::RUSAGE_CHILDREN);
     let warmup = 1000u64;
     let total = warmup + 1000 * seconds;
-    let range = if one_cpu {
-        feed_ros::scheduling::apply(Some(0), None).expect("pin the publisher to CPU 0");
-        feed_ros::DiscoveryRange::Localhost
-    } else {
-        feed_ros::DiscoveryRange::Subnet
-    };
+    let range = setup(one_cpu);
     let mut command = match subject {
         Subject::Recorder => {
             let mut c = Command::new(env!("CARGO_BIN_EXE_feed_recorder"));
@@ -265,13 +273,10 @@ async fn node_cpu(seconds: u64, one_cpu: bool, subject: Subject) -> f64 {
         let _ = spinner.spin().await;
     });
     let qos = feed_ros::qos::reliable_depth(1000);
-    let topic = |node: &mut ros2_client::Node, name: &str, ty: &str| {
-        let (pkg, t) = ty.split_once("/msg/").unwrap();
-        node.create_topic(&Name::parse(name).unwrap(), MessageTypeName::new(pkg, t), &qos).unwrap()
-    };
-    let t1 = topic(&mut node, TOPICS[0], TYPES[0]);
-    let t2 = topic(&mut node, TOPICS[1], TYPES[1]);
-    let t3 = topic(&mut node, TOPICS[2], TYPES[2]);
+    let [t1, t2, t3] = [0, 1, 2].map(|i| {
+        let (name, ty) = topic(i);
+        node.create_topic(&name, ty, &qos).unwrap()
+    });
     let p1 = node.create_publisher::<JointState>(&t1, Some(qos.clone())).unwrap();
     let p2 = node.create_publisher::<DriveCommand>(&t2, Some(qos.clone())).unwrap();
     let p3 = node.create_publisher::<ControllerState>(&t3, Some(qos.clone())).unwrap();
