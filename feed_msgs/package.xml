@@ -3,7 +3,7 @@
 <package format="3">
   <name>feed_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of the feed axis of a robotic drilling end-effector: reference profiles, drive commands and controller state. All units SI (REP 103).</description>
+  <description>Messages of the feed axis of a robotic drilling end-effector: reference profiles, drive commands, controller state and the DrillCycle action. All units SI (REP 103).</description>
   <maintainer email="feed-axis@example.org">Feed axis team</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,7 @@
 
   <depend>std_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

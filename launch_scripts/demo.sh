@@ -2,6 +2,14 @@
 # The feed axis demo, from a fresh clone: the paper's experiment on three real ROS 2 nodes over DDS.
 #
 #   launch_scripts/demo.sh [--domain N] [--pp-seconds S] [--mrac-seconds S]
+#   launch_scripts/demo.sh --drill [--domain N]
+#
+# --drill: the drilling cycle instead of the sine (steps 3 and 5 differ): the plant gets a
+#    workpiece (params/drill.yaml: surface at 20 mm, 1.5 V of thrust), the controller the
+#    precision configuration; `feedctl drill` sends a blind-hole goal (10 mm deep at 2 mm/s, 0.2 s
+#    dwell) on feed/drill_cycle and prints progress lines from the action's feedback and its
+#    result, then the workpiece is made 5 mm thin (`feedctl param set`) and a through-hole goal
+#    (8 mm at 2 mm/s: the drill breaks through at 25 mm) runs; the bag is bags/drill_<timestamp>.
 #
 # 1. cargo build --release (the whole workspace, into target/);
 # 2. on ROS_DOMAIN_ID = N (default 42; also FEED_DEMO_DOMAIN_ID=N) starts feed_recorder (bag
@@ -27,9 +35,11 @@ cd "$root"
 domain=${FEED_DEMO_DOMAIN_ID:-42}
 pp_s=10
 mrac_s=20
-usage="usage: $0 [--domain N] [--pp-seconds S] [--mrac-seconds S]"
+drill=false
+usage="usage: $0 [--domain N] [--pp-seconds S] [--mrac-seconds S] | $0 --drill [--domain N]"
 while [ $# -gt 0 ]; do
     case "$1" in
+        --drill) drill=true; shift ;;
         --domain) domain=${2:?$usage}; shift 2 ;;
         --pp-seconds) pp_s=${2:?$usage}; shift 2 ;;
         --mrac-seconds) mrac_s=${2:?$usage}; shift 2 ;;
@@ -47,15 +57,30 @@ done
 export ROS_DOMAIN_ID=$domain
 
 params="$here/params/paper.yaml"
+demo=demo
+controller_params=(--params-file "$params")
+plant_params=(--params-file "$params")
+if $drill; then
+    demo=drill
+    controller_params+=(--params-file "$here/params/precision.yaml" --params-file "$here/params/drill.yaml")
+    plant_params+=(--params-file "$here/params/drill.yaml")
+    # At 20 µm the cut is judged on the loop's timing: a plant period missed while a build runs
+    # beside it is a 1 ms hold of the command in the material. As root (a cell PC's real-time
+    # setup), both nodes run SCHED_FIFO; elsewhere the nodes warn and run on.
+    if [ "$(id -u)" -eq 0 ]; then
+        controller_params+=(-p thread_priority:=50)
+        plant_params+=(-p thread_priority:=60 -p spin_s:=0.0001)
+    fi
+fi
 # cargo's output: target/release, or wherever CARGO_TARGET_DIR points cargo (relative to the repo).
 target_dir=${CARGO_TARGET_DIR:-target}
 case "$target_dir" in /*) ;; *) target_dir="$root/$target_dir" ;; esac
 bin="$target_dir/release"
 ts=$(date +%Y%m%d_%H%M%S)
-bag="$root/bags/demo_$ts"
-logs="$root/bags/demo_$ts.logs"
-png="$root/bags/demo_$ts.png"
-report_json="$root/bags/demo_$ts.report.json"
+bag="$root/bags/${demo}_$ts"
+logs="$root/bags/${demo}_$ts.logs"
+png="$root/bags/${demo}_$ts.png"
+report_json="$root/bags/${demo}_$ts.report.json"
 
 t0=$EPOCHREALTIME
 elapsed() { awk -v a="$t0" -v b="$EPOCHREALTIME" 'BEGIN { printf "%.1f", b - a }'; }
@@ -177,9 +202,9 @@ fi
 # bag starts with the run instead of with what DDS re-sends to a reader that joined late.
 start feed_recorder --ros-args -p output:="$bag"
 wait_for "feed_recorder recording" 30 grep -q '^recording ' "$logs/feed_recorder.log"
-start feed_plant_sim --ros-args --params-file "$params" -p mode:=realtime -p rate_hz:=1000.0 \
+start feed_plant_sim --ros-args "${plant_params[@]}" -p mode:=realtime -p rate_hz:=1000.0 \
     -p stats_file:="$logs/feed_plant_sim.stats.json"
-start feed_controller --ros-args --params-file "$params" -p controller:=pole_placement
+start feed_controller --ros-args "${controller_params[@]}" -p controller:=pole_placement
 
 wait_for "feed_controller parameter service" 30 "$feedctl" --timeout 2 param get /feed_controller controller
 wait_for "feed/controller_state flowing" 30 "$feedctl" --timeout 2 echo state --count 1 --json
@@ -216,6 +241,21 @@ progress() {
     done
 }
 
+# cycle NAME GOAL: one drill cycle through feedctl, its progress lines prefixed, its result kept.
+cycle() {
+    local name=$1 goal=$2
+    say "$name: feedctl drill \"$goal\""
+    "$feedctl" --timeout 30 drill "$goal" --every 0.5 > >(while IFS= read -r l; do say "  $name | $l"; done) \
+        || die "the $name cycle did not succeed (feedctl drill exit $?)"
+    alive
+}
+
+if $drill; then
+    cycle "blind hole" "{surface_position: 0.02, depth: 0.01, feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0}"
+    say "a 5 mm plate for the through hole: feedctl param set /feed_plant_sim workpiece.thickness_m 0.005"
+    "$feedctl" --timeout 5 param set /feed_plant_sim workpiece.thickness_m 0.005 || die "feedctl param set workpiece.thickness_m failed"
+    cycle "through hole" "{surface_position: 0.02, depth: 0.008, feed_rate: 0.002, dwell_time: 0.1, retract_position: 0.0}"
+else
 say "reference: feedctl reference sine --amplitude 0.05 --frequency 2"
 "$feedctl" --timeout 5 reference sine --amplitude 0.05 --frequency 2 || die "feedctl reference failed"
 say "phase 1: pole placement for ${pp_s} s"
@@ -231,6 +271,7 @@ esac
 structure=$("$feedctl" --timeout 5 param get /feed_controller mrac.structure 2>/dev/null || echo '?')
 say "phase 2: MRAC (mrac.structure ${structure##*: }) for ${mrac_s} s"
 progress mrac "$mrac_s"
+fi
 
 # ---------------------------------------------------------------- stop, in order
 say "stopping (SIGINT): feed_recorder, feed_controller, feed_plant_sim (the recorder first: no shutdown transient in the bag)"

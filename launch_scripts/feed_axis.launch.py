@@ -13,7 +13,10 @@
 # (it is not on PyPI), so this file has NOT been run with ros2 launch here. It uses only the
 # documented launch / launch_ros API; tests/launch/test_launch_file.py checks what can be checked
 # without it: that it compiles, that every executable and file it names exists after the build,
-# and that every params file validates against the nodes' own parameter tables (feed_sim).
+# what its arguments do (its substitutions evaluated as launch defines them: use_sim_time:=true
+# puts the plant in lockstep and the others on /clock, record:=false leaves the recorder out), that
+# the nodes run with the command lines launch_ros would give them, and that every params file
+# validates against the nodes' own parameter tables (feed_sim).
 # launch_scripts/demo.sh starts the same three nodes with the same arguments from bash.
 #
 # Params files: the nodes' defaults are the paper's design (params/paper.yaml). A file keyed by a
@@ -46,6 +49,7 @@ def generate_launch_description():
     bin_dir = LaunchConfiguration('bin_dir')
     bag_dir = LaunchConfiguration('bag_dir')
     record = LaunchConfiguration('record')
+    plant_mode_arg = LaunchConfiguration('plant_mode')
     sim_time = ParameterValue(use_sim_time, value_type=bool)
 
     arguments = [
@@ -71,9 +75,15 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'record', default_value='true', choices=['true', 'false'],
             description='start feed_recorder'),
+        DeclareLaunchArgument(
+            'plant_mode', default_value='', choices=['', 'realtime', 'lockstep'],
+            description='the plant\'s mode; empty = as use_sim_time says (lockstep with sim time). '
+                        'lockstep with use_sim_time:=false: exact stamps, the nodes on their own '
+                        'clocks (so several lockstep axes can share a domain, see robot_cell.launch.py)'),
     ]
 
-    plant_mode = PythonExpression(["'lockstep' if '", use_sim_time, "'.lower() == 'true' else 'realtime'"])
+    plant_mode = PythonExpression(
+        ["'", plant_mode_arg, "' or ('lockstep' if '", use_sim_time, "'.lower() == 'true' else 'realtime')"])
 
     plant = Node(
         executable=PathJoinSubstitution([bin_dir, 'feed_plant_sim']),

@@ -6,7 +6,9 @@
 #  b) dds_realtime: real time 1 kHz for 60 s per row (missed cycles, period jitter), default and
 #     one-CPU setups and the machine's own floor;
 #  c) feed_sim_wall: feed_sim 20 s with friction, executable and library wall time;
-#  and the per-step benches of the crates (feed_controller, feed_plant_sim, feed_bag).
+#  e) bench_drill.sh: the DrillCycle action's goal -> accepted and goal -> first motion over DDS;
+#  and the per-step benches of the crates (feed_controller, feed_plant_sim, feed_bag, feed_sim:
+#  a drill cycle offline).
 # Prints a summary table at the end; the full output is in tests/.bench.log.
 #
 # Usage: tests/bench.sh [--quick]   (--quick: 2 s lockstep, 10 s real time, 2 feed_sim runs)
@@ -42,9 +44,10 @@ run() { # name, command...
 run "a) lockstep over DDS" cargo bench -q -p feed_system_tests --bench dds_lockstep -- "$lockstep_s"
 run "b) real time 1 kHz" cargo bench -q -p feed_system_tests --bench dds_realtime -- "$realtime_s"
 run "c) feed_sim 20 s" cargo bench -q -p feed_system_tests --bench feed_sim_wall -- "$sim_runs"
-for crate in feed_controller feed_plant_sim feed_bag; do
+for crate in feed_controller feed_plant_sim feed_bag feed_sim; do
   run "per-step benches: $crate" cargo bench -q -p "$crate"
 done
+run "e) drill action over DDS" bash tests/bench_drill.sh "$([[ "${1:-}" == "--quick" ]] && echo 5 || echo 20)"
 
 # ---- summary -------------------------------------------------------------------------------
 kv() { # bench key -> value from the BENCH lines
@@ -78,6 +81,8 @@ row "d) recorder 1 kHz x 3 topics, one CPU: % of a core" "$(kv recorder_cost one
 row "d) RustDDS floor (take and drop), one CPU: %" "$(kv recorder_cost one_cpu_floor_pct)" ""
 row "d) recorder / RustDDS floor, default: %" "$(kv recorder_cost default_pct) / $(kv recorder_cost default_floor_pct)" ""
 row "d) recorder's writer path: msg/s" "$(kv recorder_cost writer_msg_per_s)" ">= 200000"
+row "e) drill action: goal -> accepted median / max ms" "$(kv drill_action accepted_median_ms) / $(kv drill_action accepted_max_ms)" ""
+row "e) drill action: goal -> first motion median / max ms" "$(kv drill_action first_motion_median_ms) / $(kv drill_action first_motion_max_ms)" ""
 echo
 echo "per-step benches of the crates:"
 grep -E 'ns/step|ns/msg|MB/s|msg/s|µs|CPU' "$log" | grep -v -E '^(BENCH|\|)' | grep -v -E 'targets|round trip|dds_' | sed 's/^/  /' || true

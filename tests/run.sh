@@ -19,6 +19,12 @@ cargo test --release --workspace --no-fail-fast 2>&1 | tee tests/.rust-tests.log
 rust_status=${PIPESTATUS[0]}
 set -e
 
+step "fault campaign (quick: loss, delay, jitter, link-down between two network namespaces)"
+set +e
+bash tests/faults.sh --quick --check 2>&1 | tee tests/.faults.log
+faults_status=${PIPESTATUS[0]}
+set -e
+
 step "Python environment (rclpy, feed_msgs interface build, bag readers)"
 bash tests/setup_python.sh
 # shellcheck disable=SC1091
@@ -38,5 +44,6 @@ py_failed=$(sed -nE 's/(^|.*[^0-9])([0-9]+) failed.*/\2/p' <<<"$py_line"); py_fa
 echo "rust: $rust_passed passed, $rust_failed failed; python: $py_passed passed, $py_failed failed"
 [ "$rust_status" -eq 0 ] || echo "Rust tests failed (see tests/.rust-tests.log)"
 [ "$py_status" -eq 0 ] || echo "Python tests failed (see tests/.py-tests.log)"
+[ "$faults_status" -eq 0 ] || echo "fault campaign failed (see tests/.faults.log)"
 echo "total: $((rust_passed + py_passed)) passed, $((rust_failed + py_failed)) failed"
-[ "$rust_status" -eq 0 ] && [ "$py_status" -eq 0 ]
+[ "$rust_status" -eq 0 ] && [ "$py_status" -eq 0 ] && [ "$faults_status" -eq 0 ]

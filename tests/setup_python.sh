@@ -4,7 +4,7 @@
 #  2. the feed_msgs interface package built against those wheels (cmake + ninja, no colcon, no
 #     ROS installation) into build/feed_msgs, installed into build/install;
 #  3. build/env.sh: `source build/env.sh` sets PYTHONPATH, LD_LIBRARY_PATH, AMENT_PREFIX_PATH.
-# Each step is redone only when its inputs change (requirements; feed_msgs package files).
+# Each step is redone only when its inputs change (requirements; feed_msgs package files: msg/, action/).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -33,7 +33,7 @@ fi
 PYVER="$("$PY" -c 'import sys; print(f"python{sys.version_info[0]}.{sys.version_info[1]}")')"
 
 # ---- 2. feed_msgs against the wheels -------------------------------------------------------
-pkg_inputs=( "$PKG_SRC/package.xml" "$PKG_SRC/CMakeLists.txt" "$PKG_SRC"/msg/*.msg "$ROOT"/tests/cmake/*.cmake )
+pkg_inputs=( "$PKG_SRC/package.xml" "$PKG_SRC/CMakeLists.txt" "$PKG_SRC"/msg/*.msg "$PKG_SRC"/action/*.action "$ROOT"/tests/cmake/*.cmake )
 pkg_stamp="$req_stamp $(cat "${pkg_inputs[@]}" | sha256sum | cut -d' ' -f1) $PREFIX"
 if [[ -f "$PKG_BUILD/.feed_stamp" && "$(cat "$PKG_BUILD/.feed_stamp")" == "$pkg_stamp" \
       && -d "$PREFIX/lib/$PYVER/site-packages/feed_msgs" ]]; then
@@ -76,6 +76,6 @@ ENV
 mv "$BUILD/env.sh.tmp" "$BUILD/env.sh"
 
 # ---- check ---------------------------------------------------------------------------------
-( source "$BUILD/env.sh"; "$PY" -c "import rclpy; from feed_msgs.msg import DriveCommand, ReferenceProfile, ControllerState" ) \
+( source "$BUILD/env.sh"; "$PY" -c "import rclpy; from feed_msgs.msg import DriveCommand, ReferenceProfile, ControllerState; from feed_msgs.action import DrillCycle" ) \
   || { log "the environment does not import feed_msgs"; exit 1; }
 log "ready: source $BUILD/env.sh; $PY -m pytest tests/rclpy"

@@ -1,7 +1,7 @@
 //! What feed_recorder costs.
 //!
 //! 1. Writer path, no DDS: the recorder's own receive-side capture (`RawCdr` from a CDR
-//!    payload) → batches of 30 → channel → writer thread (`recorder::spawn_writer`) → zstd bag, as fast as it
+//!    payload) → batches of 30 → channel → writer thread (`node::spawn_writer`) → zstd bag, as fast as it
 //!    goes, on the 3 loop topics with real messages. Prints messages/s.
 //! 2. The feed_recorder binary recording a 1 kHz loop of 3 topics published from this process
 //!    (ROS_DOMAIN_ID 86): its CPU time from /proc/<pid>/stat before/after the measured window,
@@ -13,14 +13,15 @@
 //!
 //! Run: cargo bench -p feed_bag --bench recorder_cost [-- MESSAGES [SECONDS [ROUNDS]]]
 //! (defaults 1,000,000 messages, a 10 s window, 3 rounds; medians are reported).
-use byteorder::LittleEndian;
-use feed_bag::recorder::{spawn_writer, topic_info, Item, RawCdr};
+use feed_bag::node::{spawn_writer, topic_info, Item, RawCdrAdapter};
 use feed_bag::{BagOptions, BagReader, BagWriter};
 use feed_msgs::builtin_interfaces::Time;
 use feed_msgs::msg::{ControllerState, DriveCommand};
 use feed_msgs::sensor_msgs::JointState;
 use feed_msgs::std_msgs::Header;
-use feed_msgs::RosMessage;
+use feed_msgs::topics::{self, TopicSpec};
+use rustdds::no_key::DeserializerAdapter;
+use rustdds::RepresentationIdentifier;
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions};
 use std::io::BufRead;
 use std::path::PathBuf;
@@ -92,7 +93,7 @@ fn rusage(who: libc::c_int) -> f64 {
 fn writer_path(n: u64) -> f64 {
     let dir = tmp("writer");
     let mut w = BagWriter::create(&dir, BagOptions::default()).expect("create bag");
-    let ids: Vec<_> = (0..3).map(|i| w.add_topic(topic_info(TOPICS[i], TYPES[i]).unwrap()).unwrap()).collect();
+    let ids: Vec<_> = TOPICS.iter().map(|t| w.add_topic(topic_info(&t.absolute(), t.type_name).unwrap()).unwrap()).collect();
     // Payloads as DDS hands them over (no encapsulation header), 1000 distinct per topic.
     let payloads: Vec<Vec<Vec<u8>>> = (0..3)
         .map(|i| {
@@ -113,14 +114,14 @@ fn writer_path(n: u64) -> f64 {
     let cpu0 = rusage(libc::RUSAGE_SELF);
     let start = Instant::now();
     let writer = spawn_writer(w, rx, Duration::from_secs(1));
-    let t0 = feed_bag::recorder::now_ns();
+    let t0 = feed_bag::node::now_ns();
     // Batches as the node's receive task sends them at 1 kHz x 3 topics, one per receive period.
-    let batch_len = 3 * feed_bag::recorder::RECEIVE_PERIOD.as_millis() as usize;
+    let batch_len = 3 * feed_bag::node::RECEIVE_PERIOD.as_millis() as usize;
     let mut batch = Vec::with_capacity(batch_len);
     for k in 0..n {
         let topic = (k % 3) as usize;
         let payload = &payloads[topic][((k / 3) % 1000) as usize];
-        let (raw, _) = cdr_encoding::from_bytes::<RawCdr, LittleEndian>(payload).expect("capture");
+        let raw = RawCdrAdapter::from_bytes(payload, RepresentationIdentifier::CDR_LE).expect("capture");
         batch.push(Item { topic: ids[topic], log_time_ns: t0 + k * 333_333, data: raw.0 });
         if batch.len() == batch_len || k + 1 == n {
             tx.send(std::mem::replace(&mut batch, Vec::with_capacity(batch_len))).expect("writer alive");
@@ -153,8 +154,8 @@ enum Subject {
     Floor,
 }
 
-const TOPICS: [&str; 3] = ["/feed/joint_states", "/feed/command", "/feed/controller_state"];
-const TYPES: [&str; 3] = [JointState::TYPE_NAME, DriveCommand::TYPE_NAME, ControllerState::TYPE_NAME];
+/// The loop's three topics, at 1 kHz each.
+const TOPICS: [TopicSpec; 3] = [topics::JOINT_STATES.spec(), topics::COMMAND.spec(), topics::CONTROLLER_STATE.spec()];
 
 /// The setup of this process: in the one-CPU setup it is pinned to CPU 0 and discovers on
 /// LOCALHOST only, as a loop on one machine runs (README).
@@ -169,8 +170,8 @@ fn setup(one_cpu: bool) -> feed_ros::DiscoveryRange {
 
 /// The name and type of topic `i` of [`TOPICS`], as `create_topic` takes them.
 fn topic(i: usize) -> (Name, MessageTypeName) {
-    let (pkg, t) = TYPES[i].split_once("/msg/").unwrap();
-    (Name::parse(TOPICS[i]).unwrap(), MessageTypeName::new(pkg, t))
+    let (pkg, t) = TOPICS[i].package_and_type();
+    (Name::parse(&TOPICS[i].absolute()).unwrap(), MessageTypeName::new(pkg, t))
 }
 
 /// A sample taken and dropped without reading its bytes: the cheapest decode RustDDS allows.
@@ -206,7 +207,7 @@ fn rustdds_floor(domain: u16, one_cpu: bool, expected: u64) {
         tokio::spawn(async move {
             let _ = spinner.spin().await;
         });
-        let qos = feed_ros::qos::reliable_depth(feed_bag::recorder::SUBSCRIPTION_DEPTH);
+        let qos = feed_ros::qos::reliable_depth(feed_bag::node::SUBSCRIPTION_DEPTH);
         let subs: Vec<_> = (0..3)
             .map(|i| {
                 let (name, ty) = topic(i);
@@ -216,7 +217,7 @@ fn rustdds_floor(domain: u16, one_cpu: bool, expected: u64) {
             .collect();
         println!("recording floor ({} topics)", subs.len());
         let mut taken = [0u64; 3];
-        let mut tick = tokio::time::interval(feed_bag::recorder::receive_period(feed_bag::BagOptions::default().chunk_max_duration));
+        let mut tick = tokio::time::interval(feed_bag::node::receive_period(feed_bag::BagOptions::default().chunk_max_duration));
         let give_up = Instant::now() + Duration::from_secs(60);
         while taken.iter().any(|n| *n < expected) && Instant::now() < give_up {
             tick.tick().await;
@@ -313,7 +314,7 @@ async fn node_cpu(seconds: u64, one_cpu: bool, subject: Subject) -> f64 {
         Subject::Recorder => {
             loop {
                 let n = BagReader::open(&dir)
-                    .map(|r| TOPICS.map(|t| r.topics().iter().find(|x| x.name == t).map_or(0, |x| x.message_count)))
+                    .map(|r| TOPICS.map(|t| r.topics().iter().find(|x| x.name == t.absolute()).map_or(0, |x| x.message_count)))
                     .unwrap_or([0; 3]);
                 if n.iter().sum::<u64>() + failed == 3 * total {
                     break;

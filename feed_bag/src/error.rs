@@ -52,7 +52,42 @@ impl BagError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         BagError::Io { path: path.into(), source }
     }
+    /// An MCAP error; its I/O errors become [`BagError::Io`], so the message says what the
+    /// system said ("No space left on device") instead of the mcap crate's "I/O error from
+    /// writing, or reading a compression stream".
     pub(crate) fn mcap(path: impl Into<PathBuf>, source: mcap::McapError) -> Self {
-        BagError::Mcap { path: path.into(), source }
+        match source {
+            mcap::McapError::Io(e) => BagError::Io { path: path.into(), source: e },
+            source => BagError::Mcap { path: path.into(), source },
+        }
+    }
+
+    /// The file system is full (ENOSPC) or over quota (EDQUOT): the path it happened on.
+    pub fn no_space(&self) -> Option<&std::path::Path> {
+        match self {
+            BagError::Io { path, source } if matches!(source.raw_os_error(), Some(libc_enospc::ENOSPC | libc_enospc::EDQUOT)) => {
+                Some(path)
+            }
+            _ => None,
+        }
+    }
+}
+
+/// The two errno values of a full file system (Linux numbering; libc is only a node dependency).
+mod libc_enospc {
+    pub const ENOSPC: i32 = 28;
+    pub const EDQUOT: i32 = 122;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_errors_inside_mcap_say_what_the_system_said() {
+        let e = BagError::mcap("/b/x.mcap", mcap::McapError::Io(std::io::Error::from_raw_os_error(28)));
+        assert!(e.to_string().starts_with("/b/x.mcap: No space left on device"), "{e}");
+        assert_eq!(e.no_space(), Some(std::path::Path::new("/b/x.mcap")));
+        assert_eq!(BagError::io("/b", std::io::Error::from_raw_os_error(13)).no_space(), None);
     }
 }

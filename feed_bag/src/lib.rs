@@ -10,11 +10,11 @@
 //! `mcap` Python reader and `rosbags` open these bags.
 mod error;
 pub mod metadata;
-mod qos;
-mod reader;
 /// The `feed_recorder` node (feature `node`).
 #[cfg(feature = "node")]
-pub mod recorder;
+pub mod node;
+mod qos;
+mod reader;
 mod repair;
 mod scan;
 mod typed;
@@ -27,5 +27,5 @@ pub use qos::{
     QosProfile, Reliability,
 };
 pub use reader::{BagMessage, BagReader, BagTopic, FileStatus, Messages};
-pub use repair::{repair, RepairReport, RepairedFile};
+pub use repair::{describe_saved, repair, RepairReport, RepairedFile};
 pub use writer::{BagCompression, BagOptions, BagWriter, TopicId, TopicInfo};

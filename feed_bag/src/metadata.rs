@@ -129,7 +129,7 @@ impl BagMetadata {
     /// Parses metadata.yaml text; `path` only names the file in errors.
     pub fn from_yaml(text: &str, path: &Path) -> Result<BagMetadata, BagError> {
         let bad = |reason: String| BagError::BadMetadata { path: path.to_path_buf(), reason };
-        let doc: raw::Doc = serde_yaml::from_str(text).map_err(|e| bad(e.to_string()))?;
+        let doc: raw::Doc = serde_yaml_ng::from_str(text).map_err(|e| bad(e.to_string()))?;
         let b = doc.rosbag2_bagfile_information;
         let topics = b
             .topics_with_message_count
@@ -139,9 +139,9 @@ impl BagMetadata {
                 type_name: t.topic_metadata.type_name,
                 serialization_format: t.topic_metadata.serialization_format,
                 offered_qos_profiles: match t.topic_metadata.offered_qos_profiles {
-                    None | Some(serde_yaml::Value::Null) => String::new(),
+                    None | Some(serde_yaml_ng::Value::Null) => String::new(),
                     // Version <= 8: a string holding the YAML list.
-                    Some(serde_yaml::Value::String(s)) => s,
+                    Some(serde_yaml_ng::Value::String(s)) => s,
                     // Version 9: the list itself. Keep it in the same canonical string form
                     // as the channel metadata, so both compare equal.
                     Some(v) => match crate::qos::qos_profiles_from_value(&v) {
@@ -244,7 +244,7 @@ mod raw {
         pub type_name: String,
         pub serialization_format: String,
         #[serde(default)]
-        pub offered_qos_profiles: Option<serde_yaml::Value>,
+        pub offered_qos_profiles: Option<serde_yaml_ng::Value>,
         #[serde(default)]
         pub type_description_hash: Option<String>,
     }

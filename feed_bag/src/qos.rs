@@ -81,6 +81,28 @@ impl Default for QosProfile {
     }
 }
 
+/// The interface's plain-data QoS (`feed_msgs::topics`) as rosbag2 stores it.
+impl From<feed_msgs::topics::Qos> for QosProfile {
+    fn from(q: feed_msgs::topics::Qos) -> QosProfile {
+        use feed_msgs::topics::{Durability as D, Reliability as R};
+        let lifespan = q.lifespan.map_or(QosDuration::INFINITE, |l| QosDuration { sec: l.as_secs(), nsec: l.subsec_nanos() as u64 });
+        QosProfile {
+            history: History::KeepLast,
+            depth: q.depth,
+            reliability: match q.reliability {
+                R::Reliable => Reliability::Reliable,
+                R::BestEffort => Reliability::BestEffort,
+            },
+            durability: match q.durability {
+                D::Volatile => Durability::Volatile,
+                D::TransientLocal => Durability::TransientLocal,
+            },
+            lifespan,
+            ..QosProfile::default()
+        }
+    }
+}
+
 // Word tables shared by rendering and parsing; the integers are rmw's enum values, which
 // metadata version <= 8 used instead of words.
 const HISTORY: &[(History, &str, i64)] = &[
@@ -118,12 +140,12 @@ fn word<T: PartialEq + Copy>(table: &[(T, &'static str, i64)], v: T) -> &'static
 fn lookup<T: Copy>(
     table: &[(T, &'static str, i64)],
     key: &str,
-    v: Option<&serde_yaml::Value>,
+    v: Option<&serde_yaml_ng::Value>,
 ) -> Result<T, BagError> {
     let v = v.ok_or_else(|| BagError::BadQos { reason: format!("missing `{key}`") })?;
     let found = match v {
-        serde_yaml::Value::String(s) => table.iter().find(|(_, w, _)| w == s),
-        serde_yaml::Value::Number(n) => table.iter().find(|(_, _, i)| Some(*i) == n.as_i64()),
+        serde_yaml_ng::Value::String(s) => table.iter().find(|(_, w, _)| w == s),
+        serde_yaml_ng::Value::Number(n) => table.iter().find(|(_, _, i)| Some(*i) == n.as_i64()),
         _ => None,
     };
     found.map(|(t, _, _)| *t).ok_or_else(|| BagError::BadQos {
@@ -131,7 +153,7 @@ fn lookup<T: Copy>(
     })
 }
 
-fn duration(key: &str, v: Option<&serde_yaml::Value>) -> Result<QosDuration, BagError> {
+fn duration(key: &str, v: Option<&serde_yaml_ng::Value>) -> Result<QosDuration, BagError> {
     let bad = || BagError::BadQos { reason: format!("`{key}` must be {{sec, nsec}}") };
     let v = v.ok_or_else(bad)?;
     let sec = v.get("sec").and_then(|x| x.as_u64()).ok_or_else(bad)?;
@@ -160,7 +182,7 @@ impl QosProfile {
         );
     }
 
-    fn from_value(v: &serde_yaml::Value) -> Result<QosProfile, BagError> {
+    fn from_value(v: &serde_yaml_ng::Value) -> Result<QosProfile, BagError> {
         let depth = v
             .get("depth")
             .and_then(|d| d.as_u64())
@@ -208,13 +230,13 @@ pub fn qos_profiles_from_yaml(text: &str) -> Result<Vec<QosProfile>, BagError> {
     if text.trim().is_empty() {
         return Ok(Vec::new());
     }
-    let v: serde_yaml::Value =
-        serde_yaml::from_str(text).map_err(|e| BagError::BadQos { reason: e.to_string() })?;
+    let v: serde_yaml_ng::Value =
+        serde_yaml_ng::from_str(text).map_err(|e| BagError::BadQos { reason: e.to_string() })?;
     qos_profiles_from_value(&v)
 }
 
 /// As [`qos_profiles_from_yaml`], from an already parsed YAML list.
-pub(crate) fn qos_profiles_from_value(v: &serde_yaml::Value) -> Result<Vec<QosProfile>, BagError> {
+pub(crate) fn qos_profiles_from_value(v: &serde_yaml_ng::Value) -> Result<Vec<QosProfile>, BagError> {
     let seq = v
         .as_sequence()
         .ok_or_else(|| BagError::BadQos { reason: "expected a YAML list of profiles".into() })?;

@@ -94,6 +94,16 @@ pub fn repair(path: &Path) -> Result<RepairReport, BagError> {
     })
 }
 
+/// Writes metadata.yaml for what the files of the bag directory `dir` hold readably, without
+/// rewriting them (which needs space): what a recorder stopped by a full disk leaves. The torn
+/// file stays as it is; `feed_bag repair` makes it indexed once there is room.
+pub fn describe_saved(dir: &Path) -> Result<BagMetadata, BagError> {
+    let reader = BagReader::open(dir)?;
+    let meta = regenerate_metadata(&reader);
+    meta.write_dir(dir)?;
+    Ok(meta)
+}
+
 /// metadata.yaml as it should be for the readable content of the files.
 fn regenerate_metadata(reader: &BagReader) -> BagMetadata {
     let topics = reader.topics().iter().map(|t| TopicMetadata {

@@ -1,8 +1,15 @@
 //! Typed convenience over the raw writer and reader, for messages of `feed_msgs`.
 use crate::{BagError, BagMessage, BagWriter, QosProfile, TopicId, TopicInfo};
+use feed_msgs::topics::Topic;
 use feed_msgs::RosMessage;
 
 impl TopicInfo {
+    /// One of the interface's topics as it resolves in namespace `ns`, with the QoS its
+    /// publisher offers.
+    pub fn for_topic<M: RosMessage>(topic: &Topic<M>, ns: &str) -> TopicInfo {
+        TopicInfo::for_type::<M>(&topic.in_namespace(ns), topic.publisher_qos.into())
+    }
+
     /// The topic description of message type `M` (type name, schema with dependencies, hash).
     pub fn for_type<M: RosMessage>(name: &str, qos: QosProfile) -> TopicInfo {
         TopicInfo {

@@ -20,8 +20,8 @@ pub enum BagCompression {
 /// How the writer cuts chunks and files.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BagOptions {
-    /// A chunk is closed (and flushed to the OS) once it spans this much log time, so a killed
-    /// writer loses at most this much data. Default 1 s.
+    /// A chunk is closed (written and fsynced) once it spans this much log time, so a killed
+    /// writer loses at most this much data. Default 1 s; at least [`MIN_CHUNK_MAX_DURATION`].
     pub chunk_max_duration: Duration,
     /// A chunk is closed once it holds this many uncompressed bytes. Default 1 MiB.
     pub chunk_size: u64,
@@ -34,6 +34,10 @@ pub struct BagOptions {
     /// zstd level; 0 means zstd's default (3).
     pub compression_level: u32,
 }
+
+/// The shortest chunk bound: every closed chunk costs an fsync, and the recorder's timers
+/// (a quarter of the bound) must stay well above zero.
+pub const MIN_CHUNK_MAX_DURATION: Duration = Duration::from_millis(1);
 
 impl Default for BagOptions {
     fn default() -> Self {
@@ -51,8 +55,8 @@ impl Default for BagOptions {
 impl BagOptions {
     fn validate(&self) -> Result<(), BagError> {
         let bad = |reason: &str| Err(BagError::BadOptions { reason: reason.into() });
-        if self.chunk_max_duration.is_zero() {
-            return bad("chunk_max_duration must be > 0");
+        if self.chunk_max_duration < MIN_CHUNK_MAX_DURATION {
+            return bad("chunk_max_duration must be at least 1 ms (each closed chunk is fsynced)");
         }
         if self.chunk_size == 0 {
             return bad("chunk_size must be > 0");
@@ -127,6 +131,9 @@ impl OpenFile {
     /// written so far.
     fn close_chunk(&mut self) -> Result<(), BagError> {
         self.mcap.flush().map_err(|e| BagError::mcap(&self.path, e))?;
+        // On disk, not only in the page cache: a power cut loses at most the open chunk too
+        // (cost measured in the README's recorder section).
+        self.probe.sync_data().map_err(|e| BagError::io(&self.path, e))?;
         self.chunk_first = None;
         self.chunk_bytes = 0;
         self.closed_bytes = self.probe.metadata().map_err(|e| BagError::io(&self.path, e))?.len();

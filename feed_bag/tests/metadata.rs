@@ -13,7 +13,7 @@ fn metadata_yaml_parses_and_counts_match_the_messages() {
     w.finish().unwrap();
 
     let text = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
-    let y: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+    let y: serde_yaml_ng::Value = serde_yaml_ng::from_str(&text).unwrap();
     let info = &y["rosbag2_bagfile_information"];
     assert_eq!(info["version"].as_u64(), Some(9));
     assert_eq!(info["storage_identifier"].as_str(), Some("mcap"));
@@ -41,7 +41,7 @@ fn metadata_yaml_parses_and_counts_match_the_messages() {
         assert_eq!(qos[0]["reliability"].as_str(), Some("reliable"));
         assert_eq!(qos[0]["history"].as_str(), Some("keep_last"));
         assert_eq!(qos[0]["depth"].as_u64(), Some(10));
-        let text = serde_yaml::to_string(qos).unwrap();
+        let text = serde_yaml_ng::to_string(qos).unwrap();
         assert_eq!(qos_profiles_from_yaml(&text).unwrap(), vec![QosProfile::default()]);
     }
     assert!(topics[0]["topic_metadata"]["type_description_hash"].as_str().unwrap().starts_with("RIHS01_"));

@@ -1,6 +1,6 @@
 //! The feed_recorder's parameter table and configuration: defaults, the `topics` syntax, and
 //! refusals with reasons (in the library and from the binary, exit code 2, before any DDS).
-use feed_bag::recorder::{parse_topics, RecorderConfig, RecorderError, DEFAULT_TOPICS, KNOWN_TYPES, PARAMS};
+use feed_bag::node::{parse_topics, RecorderConfig, RecorderError, DEFAULT_TOPICS, KNOWN_TYPES, PARAMS};
 use feed_params::{ParamSet, Value};
 use std::process::Command;
 use std::time::Duration;
@@ -45,6 +45,7 @@ fn defaults_record_the_feed_topics_clock_parameter_events_and_rosout() {
     assert_eq!(c.options.split_max_bytes, None);
     assert_eq!(c.options.split_max_duration, None);
     assert_eq!(c.topics.len(), DEFAULT_TOPICS.len());
+    assert!(c.topics.iter().zip(&DEFAULT_TOPICS).all(|(c, d)| c.name == d.name && c.type_name == d.type_name));
 }
 
 #[test]
@@ -108,6 +109,11 @@ fn bad_topics_are_refused_with_what_to_do() {
 fn out_of_range_values_are_refused_by_the_table() {
     let mut p = ParamSet::defaults(&PARAMS);
     assert!(p.set("chunk_max_duration_s", &Value::Double(0.0)).is_err());
+    // 4 ns passed the old check (> 0) and made the receive timer's interval 0: a panic.
+    for tiny in [4e-9, 1e-6, 0.000_999] {
+        assert!(p.set("chunk_max_duration_s", &Value::Double(tiny)).is_err(), "{tiny}");
+    }
+    assert!(p.set("chunk_max_duration_s", &Value::Double(0.001)).is_ok());
     assert!(p.set("split_max_bytes", &Value::Integer(-1)).is_err());
     assert!(p.set("split_max_duration_s", &Value::Double(-1.0)).is_err());
 }
@@ -119,6 +125,7 @@ fn the_binary_refuses_bad_parameters_before_joining_dds() {
     for (arg, expect) in [
         ("topics:=nowhere/special", "its type is not known"),
         ("chunk_max_duration_s:=0.0", "chunk_max_duration_s"),
+        ("chunk_max_duration_s:=0.000000004", "chunk_max_duration_s"),
         ("no_such_param:=1", "no_such_param"),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_feed_recorder"))

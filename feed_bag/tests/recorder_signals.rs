@@ -205,7 +205,12 @@ async fn publish_at_1khz(p: &TestPublisher, n: u64, mut after: impl FnMut(u64) -
 
 /// Per topic: the k of every message, in bag order.
 fn keys(r: &BagReader) -> BTreeMap<String, Vec<u64>> {
-    let mut out: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+    keys_and_log_times(r).into_iter().map(|(t, v)| (t, v.into_iter().map(|(k, _)| k).collect())).collect()
+}
+
+/// Per topic: (k, log time = DDS receive time [ns]) of every message, in bag order.
+fn keys_and_log_times(r: &BagReader) -> BTreeMap<String, Vec<(u64, u64)>> {
+    let mut out: BTreeMap<String, Vec<(u64, u64)>> = BTreeMap::new();
     for m in r.messages().unwrap() {
         let m = m.unwrap();
         let k = match &*m.topic {
@@ -219,7 +224,7 @@ fn keys(r: &BagReader) -> BTreeMap<String, Vec<u64>> {
             }
             _ => continue,
         };
-        out.entry(m.topic.to_string()).or_default().push(k);
+        out.entry(m.topic.to_string()).or_default().push((k, m.log_time_ns));
     }
     out
 }
@@ -228,20 +233,25 @@ fn count(r: &BagReader, topic: &str) -> u64 {
     r.topics().iter().find(|t| t.name == topic).map_or(0, |t| t.message_count)
 }
 
-/// Waits until the bag on disk (torn, still being written) shows `want` messages per topic.
-async fn wait_on_disk(dir: &Path, want: [u64; 3], timeout: Duration) {
+/// Waits until the bag on disk (torn, still being written) shows `want[i]` messages on `topics[i]`.
+async fn wait_on_disk_for<const N: usize>(dir: &Path, topics: [&str; N], want: [u64; N], timeout: Duration) {
     let deadline = Instant::now() + timeout;
-    let mut have = [0; 3];
+    let mut have = [0; N];
     while Instant::now() < deadline {
         if let Ok(r) = BagReader::open(dir) {
-            have = [count(&r, JS), count(&r, CMD), count(&r, CS)];
+            have = topics.map(|t| count(&r, t));
             if have == want {
                 return;
             }
         }
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
-    panic!("bag {} holds {have:?} messages, not {want:?}, after {timeout:?}", dir.display());
+    panic!("bag {} holds {have:?} messages on {topics:?}, not {want:?}, after {timeout:?}", dir.display());
+}
+
+/// Waits until the bag on disk shows `want` messages on the loop's three topics.
+async fn wait_on_disk(dir: &Path, want: [u64; 3], timeout: Duration) {
+    wait_on_disk_for(dir, [JS, CMD, CS], want, timeout).await
 }
 
 fn test_seconds() -> u64 {
@@ -337,8 +347,12 @@ async fn sigkill_loses_at_most_the_last_chunk_and_repair_restores_the_rest() {
     // Kill it while the topics stream, after 2 s.
     let kill_at = 2000;
     let pid = rec.child.id() as libc::pid_t;
+    let mut published_ns = Vec::new();
+    let mut kill_ns = 0;
     let published = publish_at_1khz(&p, 10_000, |k| {
+        published_ns.push(now_ns());
         if k + 1 == kill_at {
+            kill_ns = now_ns();
             assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
             return false;
         }
@@ -351,14 +365,34 @@ async fn sigkill_loses_at_most_the_last_chunk_and_repair_restores_the_rest() {
     let torn = BagReader::open(&bag).unwrap();
     assert!(torn.needs_repair(), "a killed recorder leaves a file without summary");
     let readable = keys(&torn);
-    // Allowed loss: one chunk plus scheduling slack, at 1 kHz.
-    let max_lost = (1000.0 * (chunk_s + 0.35)) as u64;
+    let log_times = keys_and_log_times(&torn);
+    // The claim: what the recorder received more than chunk_max_duration_s before the kill is in
+    // the bag. A lost message was received no earlier than it was published plus the transit time
+    // DDS took for the messages just before it (their log time is their receive time), so the
+    // first lost one must have been published within chunk_s + that transit of the kill.
+    let chunk_ns = (chunk_s * 1e9) as u64;
     for (i, t) in [JS, CMD, CS].into_iter().enumerate() {
         let ks = readable.get(t).cloned().unwrap_or_default();
         let got = ks.len() as u64;
-        assert!(got <= published[i] && published[i] - got <= max_lost, "{t}: {got} readable of {} published", published[i]);
+        assert!(got <= published[i], "{t}: {got} readable of {} published", published[i]);
         assert_eq!(ks, (0..got).collect::<Vec<_>>(), "{t}: the readable part is the first {got} messages, in order");
-        eprintln!("{t}: killed after {} published, {got} readable before repair", published[i]);
+        let recent = log_times.get(t).map_or(&[][..], |v| &v[v.len().saturating_sub(100)..]);
+        let transit_ns = recent.iter().map(|&(k, log)| log.saturating_sub(published_ns[k as usize])).max().unwrap_or(0);
+        let lost_for_ns = published_ns.get(got as usize).map_or(0, |first_lost| kill_ns.saturating_sub(*first_lost));
+        assert!(
+            lost_for_ns <= chunk_ns + transit_ns,
+            "{t}: messages from {:.0} ms before the kill on are lost (chunk {:.0} ms, DDS transit up to {:.1} ms)",
+            lost_for_ns as f64 * 1e-6,
+            chunk_s * 1e3,
+            transit_ns as f64 * 1e-6
+        );
+        eprintln!(
+            "{t}: killed after {} published, {got} readable before repair: the last {:.0} ms lost (chunk {:.0} ms, transit {:.1} ms)",
+            published[i],
+            lost_for_ns as f64 * 1e-6,
+            chunk_s * 1e3,
+            transit_ns as f64 * 1e-6
+        );
     }
 
     let out = Command::new(env!("CARGO_BIN_EXE_feed_bag")).arg("repair").arg(&bag).output().unwrap();
@@ -392,4 +426,150 @@ async fn sigterm_finishes_a_bag_under_bags_in_the_current_directory() {
     assert!(!r.needs_repair());
     assert!(r.metadata().is_some());
     assert_eq!(r.topics().len(), 8, "the default topic set");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn samples_of_either_byte_order_are_recorded_with_their_own_header() {
+    use byteorder::BigEndian;
+    let work = fresh_dir("byte_order");
+    let bag = work.join("bag");
+    let mut rec = Recorder::start(83, &work, &[format!("output:={}", bag.display()), "topics:=feed/command".into()]);
+    rec.wait_line("recording ", Duration::from_secs(20));
+    let ctx = Context::with_options(ContextOptions::new().domain_id(83)).unwrap();
+    let qos = feed_ros::qos::reliable_depth(100);
+    let mut node = ctx.new_node(NodeName::new("/", "byte_order_pub").unwrap(), NodeOptions::new().enable_rosout(false)).unwrap();
+    let spinner = node.spinner().unwrap();
+    tokio::spawn(async move {
+        let _ = spinner.spin().await;
+    });
+    let topic = node.create_topic(&Name::parse(CMD).unwrap(), MessageTypeName::new("feed_msgs", "DriveCommand"), &qos).unwrap();
+    // ros2-client's Publisher writes little-endian; a writer straight on RustDDS writes big-endian.
+    let dds_qos: rustdds::QosPolicies = (&qos).into();
+    let big = ctx
+        .domain_participant()
+        .create_publisher(&dds_qos)
+        .unwrap()
+        .create_datawriter_no_key::<DriveCommand, rustdds::CDRSerializerAdapter<DriveCommand, BigEndian>>(&topic, Some(dds_qos))
+        .unwrap();
+    let little = node.create_publisher::<DriveCommand>(&topic, Some(qos.clone())).unwrap();
+    // Both writers belong to one participant: once the recorder's reader is matched to one, it
+    // was discovered for both.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while little.get_subscription_count(&node) == 0 {
+        assert!(Instant::now() < deadline, "the recorder's reader was not matched");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    const N: u64 = 20;
+    for k in 0..N {
+        big.write(command(2 * k), None).unwrap();
+        little.publish(command(2 * k + 1)).unwrap();
+    }
+    assert_eq!(big.wait_for_acknowledgments(Duration::from_secs(10)).ok(), Some(true), "big-endian samples not acknowledged");
+    wait_on_disk_for(&bag, [CMD], [2 * N], Duration::from_secs(30)).await;
+    rec.signal(libc::SIGINT);
+    let status = rec.wait_exit(Duration::from_secs(20));
+    assert!(status.success(), "exit {status:?}; stderr:\n{}", rec.stderr());
+
+    let r = BagReader::open(&bag).unwrap();
+    let mut seen = [0u64; 2];
+    for m in r.messages().unwrap() {
+        let m = m.unwrap();
+        let c = m.decode::<DriveCommand>().unwrap();
+        let k = (c.voltage * 1e3).round() as u64;
+        assert_eq!(c, command(k), "decoded as sent");
+        // Even k went out big-endian (representation identifier CDR_BE = 00 00), odd k little.
+        let want: [u8; 4] = if k % 2 == 0 { [0, 0, 0, 0] } else { [0, 1, 0, 0] };
+        assert_eq!(&m.data[..4], &want, "k = {k}: encapsulation header");
+        assert_eq!(&m.data[4..], &cdr_payload(&c, k % 2 == 0)[..], "k = {k}: payload bytes as sent");
+        seen[(k % 2) as usize] += 1;
+    }
+    assert_eq!(seen, [N, N], "big-endian, little-endian samples recorded");
+}
+
+/// The payload bytes RustDDS's CDR serializer writes for `c` in one byte order.
+fn cdr_payload(c: &DriveCommand, big_endian: bool) -> Vec<u8> {
+    if big_endian {
+        cdr_encoding::to_vec::<_, byteorder::BigEndian>(c).unwrap()
+    } else {
+        cdr_encoding::to_vec::<_, byteorder::LittleEndian>(c).unwrap()
+    }
+}
+
+/// A small tmpfs mounted for one test, unmounted and removed when dropped (also on a failure).
+struct TmpfsMount(PathBuf);
+
+impl TmpfsMount {
+    fn new(dir: &Path, size: &str) -> TmpfsMount {
+        std::fs::create_dir_all(dir).unwrap();
+        let out = Command::new("mount").args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"]).arg(dir).output().unwrap();
+        assert!(out.status.success(), "mount tmpfs (the test needs root, as CI has): {}", String::from_utf8_lossy(&out.stderr));
+        TmpfsMount(dir.to_path_buf())
+    }
+}
+
+impl Drop for TmpfsMount {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg("-l").arg(&self.0).status();
+        let _ = std::fs::remove_dir(&self.0);
+    }
+}
+
+/// A full disk: the recorder says "no space left on device" and the path, leaves metadata.yaml
+/// for what it saved (the bag opens and holds that many messages) and says how many it lost.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_disk_is_named_and_what_was_saved_is_described() {
+    let dir = fresh_dir("disk-full");
+    let mount = TmpfsMount::new(&dir.join("small"), "512k");
+    let bag = mount.0.join("bag");
+    let p = TestPublisher::new(86);
+    let mut rec = Recorder::start(
+        86,
+        &dir,
+        &[format!("output:={}", bag.display()), "topics:=feed/joint_states".into(), "chunk_max_duration_s:=0.05".into()],
+    );
+    rec.wait_line("recording", Duration::from_secs(30));
+    let started = Instant::now();
+    {
+        let mut tick = tokio::time::interval(Duration::from_millis(1));
+        tokio::time::timeout(Duration::from_secs(30), async {
+            while p.js.get_subscription_count(&p.node) == 0 {
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+        })
+        .await
+        .expect("the recorder's subscription did not match");
+        // Incompressible frames (hex of a random stream): the 512 KiB fill in about a second.
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut k = 0u64;
+        while rec.child.try_wait().unwrap().is_none() {
+            assert!(started.elapsed() < Duration::from_secs(60), "the disk never filled; stderr:\n{}", rec.stderr());
+            tick.tick().await;
+            let frame: String = (0..500)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    format!("{:04x}", x as u16)
+                })
+                .collect();
+            let mut js = joint_state(k);
+            js.header.frame_id = frame;
+            let _ = p.js.publish(js);
+            k += 1;
+        }
+    }
+    let status = rec.wait_exit(Duration::from_secs(10));
+    let stderr = rec.stderr();
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("no space left on device"), "{stderr}");
+    assert!(stderr.contains(&format!("{}", bag.join("bag_0.mcap").display())), "the path is named: {stderr}");
+    let saved: u64 = stderr.split(" message(s) saved").next().and_then(|s| s.rsplit(' ').next()).and_then(|n| n.parse().ok()).unwrap_or_else(|| panic!("{stderr}"));
+    let lost: u64 = stderr.split(" received message(s) lost").next().and_then(|s| s.rsplit(' ').next()).and_then(|n| n.parse().ok()).unwrap_or_else(|| panic!("{stderr}"));
+    assert!(saved > 50, "{stderr}");
+    assert!(lost > 0, "the open chunk at least: {stderr}");
+    assert!(bag.join("metadata.yaml").exists(), "{stderr}");
+    let r = BagReader::open(&bag).unwrap();
+    assert_eq!(r.metadata().map(|m| m.message_count), Some(saved), "metadata.yaml describes what was saved");
+    assert_eq!(count(&r, JS), saved, "and the files hold it");
+    assert!(!bag.join(".feed_recorder_reserve").exists(), "the reserve was spent on metadata.yaml");
 }

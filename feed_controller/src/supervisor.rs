@@ -8,26 +8,55 @@
 //! them consistent. Inactive MRAC laws do not adapt (their error says nothing about θ while
 //! another law drives); they resume adapting when they take over, from θ where it was.
 //!
+//! Lost samples: when the stamps advance by more than one period, the drive held the last command
+//! meanwhile; every law is first advanced over the missing periods under that command
+//! ([`ControlLaw::bridge`]: observers predict or step on the interpolated position, filters and
+//! the reference model step, nothing adapts), then takes its usual one-period step to this sample.
+//! A gap beyond [`MAX_BRIDGED_PERIODS`] is a stalled loop, not a lost sample: one step, as
+//! before; beyond `measurement_timeout_s` the laws restart from the measurement.
+//!
 //! A switch or re-tune removes the residual command difference with an offset
 //! `u_prev_applied − u_new` that decays with time constant `bumpless.transfer_time_s`: the command
 //! does not jump. A non-finite or stale measurement commands 0 V, raises [`Fault`] and integrates
 //! nothing; on recovery the laws are re-aligned and the command ramps in from 0 V.
 //!
+//! The laws work in the paper's units (mm): `update` is the one boundary where the SI measurement and
+//! reference become mm and the laws' outputs become SI again ([`Millimetre`]'s conversion, the one
+//! the configuration uses for the model).
+//!
 //! `update` allocates nothing, does no I/O and cannot panic (the integration tests count
 //! allocations over 10⁵ steps).
 
+use crate::law::friction_compensation::{motion_sign, FrictionCompensationMode, FrictionCompensator};
+use feed_model::{LengthUnit, Millimetre};
+
 use crate::law::mrac::{MracPaper, MracRd3};
-use crate::law::pole_placement::PolePlacement;
-use crate::law::{ControlLaw, LawOutput, ReferenceMm};
+use crate::law::pole_placement::{ObserverKind, PolePlacement};
+use crate::law::{ControlLaw, FeedforwardReference, LawOutput, ReferenceMm};
 use crate::params::{ConfigError, ControllerConfig};
+use crate::drill::{AbortReason, DrillCycle, DrillFeedback, DrillGoal, DrillResult, GoalRejection, Phase};
 use crate::reference::{ReferenceError, ReferenceGenerator, ReferenceProfile, ReferenceSample};
 
 pub use crate::params::{ControllerKind, MracStructure};
 
-const MM_PER_M: f64 = 1000.0;
-
 /// Capacity of [`ControllerOutput::theta`].
 pub const THETA_OUTPUT_CAPACITY: usize = 8;
+
+/// Measured sample spacing further than this fraction from `1/rate_hz` is flagged.
+pub const SAMPLE_PERIOD_TOLERANCE: f64 = 0.05;
+/// Samples over which the measured spacing is averaged before it is compared (one late sample is
+/// jitter, not a wrong rate).
+const SAMPLE_PERIOD_AVERAGE_SAMPLES: f64 = 50.0;
+
+/// The most missing periods a gap may span for the laws to be advanced over it
+/// ([`ControlLaw::bridge`]). Lost or reordered samples leave gaps of a few periods (10 in a row
+/// at 10 % loss: once in 10¹⁰); a longer one is a stalled loop, after which the drive's command
+/// is not known to have held (its watchdog zeroes it: 50 ms for feed_plant_sim; after a stall
+/// of this process its answers may not have arrived at all) and a prediction under the held
+/// command runs away: a node test saw a 57-period bridge under a held 10 V make the velocity
+/// estimate 1.8 m/s of an axis that had not moved. Such a gap is taken as one step, as before,
+/// and beyond `measurement_timeout_s` the laws restart from the measurement.
+pub const MAX_BRIDGED_PERIODS: u32 = 10;
 
 /// Why the command is 0 V this cycle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -67,9 +96,31 @@ pub struct ControllerOutput {
     pub theta_len: usize,
     /// High-frequency-gain estimate ρ of the selected structure (NaN for the paper's scheme).
     pub rho: f64,
+    /// The active law adapts θ (MRAC with adaptation enabled; never pole placement).
+    pub adaptation_active: bool,
     pub controller: ControllerKind,
     pub structure: MracStructure,
     pub fault: Fault,
+    /// The friction compensation included in the command [V] and its Coulomb amplitude [V].
+    pub friction_compensation_v: f64,
+    pub friction_coulomb_estimate_v: f64,
+    /// The pole-placement ESO's lumped input-disturbance estimate [V] (residual after the
+    /// friction compensation; it runs whichever observer is selected).
+    pub disturbance_estimate_v: f64,
+    /// The input-referred load beyond the nominal friction [V]: the disturbance estimate plus
+    /// what the adaptive friction compensation learnt beyond its configured amplitude (thrust
+    /// opposes the feed as friction does, so adaptation takes part of it). The drill cycle's
+    /// thrust estimate.
+    pub thrust_estimate_v: f64,
+    /// Mean measured sample spacing [s] and whether the samples come at another rate than
+    /// `rate_hz` (by > 5 %; lost samples do not count, see [`Supervisor::sample_period_mismatch`]).
+    pub measured_period_s: f64,
+    pub sample_period_mismatch: bool,
+    /// The MRAC divergence guard: times it tripped since start, and whether its fallback runs.
+    pub mrac_guard_trips: u64,
+    pub mrac_fallback_active: bool,
+    /// The drill cycle's phase after this cycle (None when no cycle runs).
+    pub drill_phase: Option<Phase>,
 }
 
 impl ControllerOutput {
@@ -92,10 +143,25 @@ pub struct Supervisor {
     /// At the next good sample, set the offset so the command continues from `last_applied_v`.
     pending_bumpless: bool,
     last_applied_v: f64,
+    /// At the next good sample, restart the reference from the measurement (after a fault or an
+    /// interruption).
+    restart_reference: bool,
     /// Laws must be aligned with the plant at the next good sample (start, after a fault).
     needs_align: bool,
     started: bool,
     last_y_mm: f64,
+    friction: FrictionCompensator,
+    /// The compensation applied at the last cycle [V].
+    last_friction_v: f64,
+    last_time_s: f64,
+    mean_period_s: f64,
+    /// The mean spacing per period spanned (a gap of k whole periods counts k times) and the
+    /// share of samples that came after a gap: lost samples are no wrong rate.
+    mean_sampling_period_s: f64,
+    gap_share: f64,
+    /// The drill cycle, running or finished with its result not yet taken.
+    cycle: Option<DrillCycle>,
+    last_position_m: f64,
 }
 
 impl Supervisor {
@@ -103,16 +169,25 @@ impl Supervisor {
     pub fn new(config: &ControllerConfig) -> Result<Supervisor, ConfigError> {
         let mut sup = Supervisor {
             config: *config,
-            reference: ReferenceGenerator::new(config.stroke),
+            reference: ReferenceGenerator::new(config.stroke, config.limits),
             pole_placement: PolePlacement::new(&config.pole_placement),
             mrac_paper: MracPaper::try_new(&config.mrac_paper, config.period_s)?,
             mrac_rd3: MracRd3::try_new(&config.mrac_rd3, config.period_s)?,
             offset_v: 0.0,
             pending_bumpless: false,
             last_applied_v: 0.0,
+            restart_reference: false,
             needs_align: true,
             started: false,
             last_y_mm: 0.0,
+            friction: FrictionCompensator::new(&config.friction_compensation),
+            last_friction_v: 0.0,
+            last_time_s: f64::NAN,
+            mean_period_s: config.period_s,
+            mean_sampling_period_s: config.period_s,
+            gap_share: 0.0,
+            cycle: None,
+            last_position_m: f64::NAN,
         };
         sup.set_adaptation_for_roles();
         Ok(sup)
@@ -170,7 +245,9 @@ impl Supervisor {
             self.mrac_paper = law;
         }
         if let Some(mut law) = new_rd3 {
-            law.align(y, v, a, u);
+            if !law.carry_over(&self.mrac_rd3) {
+                law.align(y, v, a, u);
+            }
             self.mrac_rd3 = law;
         }
 
@@ -182,10 +259,23 @@ impl Supervisor {
             match new_law {
                 ActiveLaw::PolePlacement => {}
                 ActiveLaw::MracPaper => self.mrac_paper.align(y, v, a, u),
-                ActiveLaw::MracRd3 => self.mrac_rd3.align(y, v, a, u),
+                ActiveLaw::MracRd3 => {
+                    self.mrac_rd3.restart_stale_estimate();
+                    self.mrac_rd3.align(y, v, a, u)
+                }
             }
         }
+        let friction_changed = config.friction_compensation != old.friction_compensation;
+        if friction_changed {
+            self.friction.reconfigure(&config.friction_compensation);
+        }
+        if rate_changed {
+            self.mean_period_s = config.period_s;
+            self.mean_sampling_period_s = config.period_s;
+            self.gap_share = 0.0;
+        }
         let active_changed = switched
+            || friction_changed
             || match new_law {
                 ActiveLaw::PolePlacement => pp_changed,
                 ActiveLaw::MracPaper => paper_changed,
@@ -195,19 +285,87 @@ impl Supervisor {
             self.pending_bumpless = true;
         }
         self.reference.set_stroke(config.stroke);
+        self.reference.set_limits(config.limits);
         self.config = *config;
         self.set_adaptation_for_roles();
         Ok(())
     }
 
-    /// Follows `profile` from the next cycle on (time 0 there), if it is valid.
+    /// Follows `profile` from the next cycle on (time 0 there), if it is valid and no drill
+    /// cycle runs.
     pub fn set_profile(&mut self, profile: &ReferenceProfile) -> Result<(), ReferenceError> {
+        self.refuse_during_cycle()?;
+        crate::reference::check_followable(profile, self.config.rate_hz)?;
         self.reference.set_profile(*profile)
     }
 
-    /// Holds `position_m` from the next cycle on, if it is inside the stroke.
+    /// Moves to `position_m` at the motion limits from the next cycle on, if it is inside the
+    /// stroke and no drill cycle runs.
     pub fn set_setpoint(&mut self, position_m: f64) -> Result<(), ReferenceError> {
+        self.refuse_during_cycle()?;
         self.reference.set_setpoint(position_m)
+    }
+
+    /// After a stall or fault: the reference ramps from the measured state into what it follows,
+    /// within the motion limits ([`ReferenceGenerator::restart_from`]).
+    pub fn restart_reference_from(&mut self, position_m: f64, velocity_m_s: f64) {
+        self.reference.restart_from(position_m, velocity_m_s);
+    }
+
+    fn refuse_during_cycle(&self) -> Result<(), ReferenceError> {
+        match self.cycle_running() {
+            true => Err(ReferenceError::CycleRunning),
+            false => Ok(()),
+        }
+    }
+
+    /// Starts a drill cycle if the goal is valid (against the stroke, the motion limits, the
+    /// last measured position): one at a time, or, with `drill.preempt`, the running one ends as
+    /// aborted and this one starts. A rejected goal changes nothing.
+    pub fn start_cycle(&mut self, goal: &DrillGoal) -> Result<(), GoalRejection> {
+        let plan = goal.plan(&self.config.drill, &self.config.stroke, &self.config.limits, self.last_position_m)?;
+        if let Some(running) = self.cycle.as_mut().filter(|c| !c.finished()) {
+            if !self.config.drill.preempt {
+                return Err(GoalRejection::Busy);
+            }
+            running.abort_now(AbortReason::Preempted, self.last_time_s);
+        }
+        self.cycle = Some(DrillCycle::start(plan, &self.config.drill, self.config.period_s, &mut self.reference));
+        Ok(())
+    }
+
+    /// Cancels the running cycle: a controlled retract, then the result says cancelled. False
+    /// when no cycle runs.
+    pub fn cancel_cycle(&mut self) -> bool {
+        match self.cycle.as_mut().filter(|c| !c.finished()) {
+            Some(c) => {
+                c.cancel(&mut self.reference);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Whether a drill cycle runs (its result not yet reached).
+    pub fn cycle_running(&self) -> bool {
+        self.cycle.as_ref().is_some_and(|c| !c.finished())
+    }
+
+    /// The running cycle (phase, feedback), or a finished one whose result was not taken.
+    pub fn cycle(&self) -> Option<&DrillCycle> {
+        self.cycle.as_ref()
+    }
+
+    /// The latest feedback of the cycle.
+    pub fn cycle_feedback(&self) -> Option<DrillFeedback> {
+        self.cycle.as_ref().and_then(|c| c.feedback())
+    }
+
+    /// The result of a finished cycle, once (the cycle is forgotten then).
+    pub fn take_cycle_result(&mut self) -> Option<DrillResult> {
+        let result = self.cycle.as_ref().and_then(|c| c.result())?;
+        self.cycle = None;
+        Some(result)
     }
 
     /// θ of both MRAC structures back to `mrac.theta_initial`.
@@ -230,7 +388,18 @@ impl Supervisor {
         position_m: f64,
         measurement_time_s: f64,
     ) -> ControllerOutput {
-        let reference = self.reference.sample(time_s, position_m);
+        let mut out = self.update_laws(time_s, period_s, position_m, measurement_time_s);
+        if out.fault == Fault::None {
+            self.last_position_m = position_m;
+        }
+        if let Some(cycle) = self.cycle.as_mut() {
+            cycle.step(&out, &mut self.reference);
+            out.drill_phase = Some(cycle.phase()).filter(|_| !cycle.finished());
+        }
+        out
+    }
+
+    fn update_laws(&mut self, time_s: f64, period_s: f64, position_m: f64, measurement_time_s: f64) -> ControllerOutput {
         let fault = if !position_m.is_finite() {
             Fault::InvalidMeasurement
         } else if !(time_s - measurement_time_s <= self.config.measurement_timeout_s) {
@@ -238,40 +407,87 @@ impl Supervisor {
         } else {
             Fault::None
         };
+        let missing = self.missing_periods(period_s);
+        if fault == Fault::None {
+            if period_s > self.config.measurement_timeout_s && self.started {
+                // The loop was interrupted longer than the timeout (this process or the source
+                // stalled): the drive's watchdog has zeroed the command meanwhile and the laws'
+                // states describe a plant long gone. Restart them from the measurement, from 0 V.
+                self.interrupted();
+            }
+            if self.restart_reference {
+                // The time-based reference moved on meanwhile: ramp from where the axis is
+                // into it within the motion limits, instead of catching up at full voltage.
+                self.reference.restart_from(position_m, 0.0);
+                self.restart_reference = false;
+            }
+        }
+        let reference = self.reference.sample(time_s, position_m);
         if fault != Fault::None {
             return self.fail_safe(time_s, reference, position_m, fault);
         }
 
-        let y_mm = position_m * MM_PER_M;
+        let y_mm = Millimetre::from_metres(position_m);
         if self.needs_align {
             self.align_all(y_mm);
         }
+        self.track_sample_period(time_s);
+        // The command holds from t + δ over one period: feed-forward acts at its middle, the
+        // friction sign is the one the axis must have at its end.
+        let dt = self.config.period_s;
+        let delay = self.config.delay_compensation_s;
+        let start = if delay > 0.0 { self.reference.peek(time_s + delay) } else { reference };
+        let half = self.reference.peek(time_s + delay + 0.5 * dt);
+        let ahead = self.reference.peek(time_s + delay + dt);
         let r = ReferenceMm {
-            position: reference.position_m * MM_PER_M,
-            velocity: reference.velocity_m_s * MM_PER_M,
-            acceleration: reference.acceleration_m_s2 * MM_PER_M,
+            position: Millimetre::from_metres(reference.position_m),
+            velocity: Millimetre::from_metres(reference.velocity_m_s),
+            acceleration: Millimetre::from_metres(reference.acceleration_m_s2),
+            feedforward: FeedforwardReference {
+                position: Millimetre::from_metres(start.position_m),
+                velocity: Millimetre::from_metres(start.velocity_m_s),
+                acceleration: Millimetre::from_metres(start.acceleration_m_s2),
+                mid_velocity: Millimetre::from_metres(half.velocity_m_s),
+                mid_acceleration: Millimetre::from_metres(half.acceleration_m_s2),
+                mid_jerk: Millimetre::from_metres(ahead.acceleration_m_s2 - start.acceleration_m_s2) / dt,
+            },
         };
+        if missing > 0 && missing <= MAX_BRIDGED_PERIODS {
+            // Samples were lost (the stamps advanced by more than a period): the drive held the
+            // last command meanwhile; every law is advanced over those periods first, so each
+            // observer and filter steps one period to this sample as usual instead of taking the
+            // whole gap's motion for one period's (a velocity spike, a command jump).
+            self.pole_placement.bridge(missing, y_mm, &r);
+            self.mrac_paper.bridge(missing, y_mm, &r);
+            self.mrac_rd3.bridge(missing, y_mm, &r);
+        }
         let pp = self.pole_placement.update(y_mm, &r);
         let paper = self.mrac_paper.update(y_mm, &r);
         let rd3 = self.mrac_rd3.update(y_mm, &r);
-        let law = match active_law(&self.config) {
+        let active = active_law(&self.config);
+        let law = match active {
             ActiveLaw::PolePlacement => pp,
             ActiveLaw::MracPaper => paper,
             ActiveLaw::MracRd3 => rd3,
         };
-        let law_command_v = if law.command_v.is_finite() { law.command_v } else { 0.0 };
+        self.adapt_friction(active, &r, y_mm, &law);
+        let friction_v = self.friction_command_v(active, &ahead);
+        let law_command_v = if law.command_v.is_finite() { law.command_v + friction_v } else { 0.0 };
         if self.pending_bumpless {
             self.offset_v = self.last_applied_v - law_command_v;
             self.pending_bumpless = false;
         }
         let unsaturated = law_command_v + self.offset_v;
-        let limit = self.config.command_limit_v;
+        let limit = self.config.model.command_limit_v;
         let command = unsaturated.clamp(-limit, limit);
         let saturated = unsaturated.abs() > limit;
 
-        self.pole_placement.applied(command, saturated);
-        self.mrac_paper.applied(command, saturated);
-        self.mrac_rd3.applied(command, saturated);
+        // The laws see the net input: the compensation cancels friction their models lack.
+        let net = command - friction_v;
+        self.pole_placement.applied(net, saturated);
+        self.mrac_paper.applied(net, saturated);
+        self.mrac_rd3.applied(net, saturated);
+        self.last_friction_v = friction_v;
 
         let offset_now = self.offset_v;
         self.decay_offset(period_s);
@@ -281,12 +497,92 @@ impl Supervisor {
         self.output(time_s, reference, position_m, &law, command, unsaturated, saturated, offset_now, Fault::None)
     }
 
-    fn fail_safe(&mut self, time_s: f64, reference: ReferenceSample, position_m: f64, fault: Fault) -> ControllerOutput {
+    /// Whole periods missing between the last sample and this one, `period_s` after it (0 before
+    /// the start, and for any spacing below 1.5 periods).
+    fn missing_periods(&self, period_s: f64) -> u32 {
+        let periods = (period_s / self.config.period_s).round();
+        if !self.started || !(periods >= 2.0) {
+            return 0;
+        }
+        (periods - 1.0).min(u32::MAX as f64) as u32
+    }
+
+    /// Averages the measured sample spacing and flags a disagreement with `rate_hz`.
+    fn track_sample_period(&mut self, time_s: f64) {
+        let spacing = time_s - self.last_time_s;
+        self.last_time_s = time_s;
+        if spacing.is_finite() && spacing > 0.0 {
+            self.mean_period_s += (spacing - self.mean_period_s) / SAMPLE_PERIOD_AVERAGE_SAMPLES;
+            // A gap is a whole number of periods (the stamps of a jittered source are not).
+            let ratio = spacing / self.config.period_s;
+            let periods = ratio.round().max(1.0);
+            let gap = periods >= 2.0 && (ratio - periods).abs() < 0.25 && periods - 1.0 <= MAX_BRIDGED_PERIODS as f64;
+            let per_period = if gap { spacing / periods } else { spacing };
+            self.mean_sampling_period_s += (per_period - self.mean_sampling_period_s) / SAMPLE_PERIOD_AVERAGE_SAMPLES;
+            self.gap_share += (f64::from(u8::from(gap)) - self.gap_share) / SAMPLE_PERIOD_AVERAGE_SAMPLES;
+        }
+    }
+
+    /// Whether the samples come at another rate than `rate_hz`: their mean spacing, gaps of
+    /// whole periods (lost samples, bridged by the laws) counted per period, is more than 5 % off
+    /// `1/rate_hz`, or most samples come after such a gap (a source at a fraction of the rate).
+    /// At 10 % loss the mean spacing is 1.1 periods: no wrong rate.
+    pub fn sample_period_mismatch(&self) -> bool {
+        (self.mean_sampling_period_s - self.config.period_s).abs() > SAMPLE_PERIOD_TOLERANCE * self.config.period_s
+            || self.gap_share > 0.5
+    }
+
+    /// The friction compensation for the coming period. Pole placement follows r, so the sign is
+    /// r's one sample ahead; MRAC follows its reference model, so it is ym's (extrapolated one
+    /// sample: ẏm + Ts·ÿm). Least squares with the friction regressor compensates by itself.
+    fn friction_command_v(&self, active: ActiveLaw, ahead: &ReferenceSample) -> f64 {
+        let dt = self.config.period_s;
+        let (v, a) = match active {
+            ActiveLaw::PolePlacement => (Millimetre::from_metres(ahead.velocity_m_s), Millimetre::from_metres(ahead.acceleration_m_s2)),
+            ActiveLaw::MracPaper => (self.mrac_paper.reference_model_velocity_mm_s(), Millimetre::from_metres(ahead.acceleration_m_s2)),
+            ActiveLaw::MracRd3 => {
+                if self.mrac_rd3.compensates_friction() {
+                    return 0.0;
+                }
+                let (v, a) = self.mrac_rd3.reference_model_motion_mm();
+                (v + dt * a, a)
+            }
+        };
+        self.friction.command_v(v, a)
+    }
+
+    /// One step of the adaptive friction amplitude: driven by the ESO's residual disturbance
+    /// when pole placement runs on it, else by the position error in volts (k1·error).
+    fn adapt_friction(&mut self, active: ActiveLaw, r: &ReferenceMm, y_mm: f64, law: &LawOutput) {
+        if self.friction.config().mode != FrictionCompensationMode::Adaptive {
+            return;
+        }
+        let k1 = self.pole_placement.design().k[0];
+        let sigma = match active {
+            ActiveLaw::PolePlacement => match self.pole_placement.design().extensions.observer_kind {
+                ObserverKind::ExtendedState => self.pole_placement.disturbance_estimate_v(),
+                ObserverKind::ReducedOrder => k1 * (r.position - y_mm),
+            },
+            ActiveLaw::MracPaper | ActiveLaw::MracRd3 => k1 * (law.reference_model_mm - y_mm),
+        };
+        if self.last_applied_v.abs() < self.config.model.command_limit_v {
+            self.friction.adapt(sigma, motion_sign(r.velocity, r.acceleration), self.config.period_s);
+        }
+    }
+
+    /// Back from a fault or an interruption, the laws restart from the plant and the command
+    /// ramps in from 0 V.
+    fn interrupted(&mut self) {
+        self.last_friction_v = 0.0;
         self.last_applied_v = 0.0;
         self.offset_v = 0.0;
-        // Back from a fault, the laws restart from the plant and the command ramps in from 0 V.
         self.needs_align = true;
         self.pending_bumpless = self.started;
+        self.restart_reference = self.started;
+    }
+
+    fn fail_safe(&mut self, time_s: f64, reference: ReferenceSample, position_m: f64, fault: Fault) -> ControllerOutput {
+        self.interrupted();
         let law = LawOutput {
             command_v: 0.0,
             velocity_mm_s: f64::NAN,
@@ -348,7 +644,7 @@ impl Supervisor {
         let mut theta = [f64::NAN; THETA_OUTPUT_CAPACITY];
         let theta_len = theta_src.len().min(THETA_OUTPUT_CAPACITY);
         theta[..theta_len].copy_from_slice(&theta_src[..theta_len]);
-        let reference_model_m = law.reference_model_mm / MM_PER_M;
+        let reference_model_m = Millimetre::to_metres(law.reference_model_mm);
         ControllerOutput {
             time_s,
             reference_m: reference.position_m,
@@ -361,14 +657,29 @@ impl Supervisor {
             command_unsaturated_v: unsaturated_v,
             saturated,
             bumpless_offset_v: offset_v,
-            velocity_estimate_m_s: law.velocity_mm_s / MM_PER_M,
-            acceleration_estimate_m_s2: law.acceleration_mm_s2 / MM_PER_M,
+            velocity_estimate_m_s: Millimetre::to_metres(law.velocity_mm_s),
+            acceleration_estimate_m_s2: Millimetre::to_metres(law.acceleration_mm_s2),
             theta,
             theta_len,
             rho,
+            adaptation_active: match active_law(&self.config) {
+                ActiveLaw::PolePlacement => false,
+                ActiveLaw::MracPaper => self.config.mrac_paper.adaptation_enabled,
+                ActiveLaw::MracRd3 => self.config.mrac_rd3.adaptation_enabled,
+            },
             controller: self.config.controller,
             structure,
             fault,
+            friction_compensation_v: if fault == Fault::None { self.last_friction_v } else { 0.0 },
+            friction_coulomb_estimate_v: self.friction.coulomb_v(),
+            disturbance_estimate_v: self.pole_placement.disturbance_estimate_v(),
+            thrust_estimate_v: self.pole_placement.disturbance_estimate_v()
+                + if fault == Fault::None { self.friction.learnt_excess_v(self.last_friction_v) } else { 0.0 },
+            measured_period_s: self.mean_period_s,
+            sample_period_mismatch: self.sample_period_mismatch(),
+            mrac_guard_trips: self.mrac_rd3.guard_trips(),
+            mrac_fallback_active: self.mrac_rd3.fallback_active(),
+            drill_phase: None,
         }
     }
 }

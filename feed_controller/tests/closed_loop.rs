@@ -60,10 +60,18 @@ fn pole_placement_with_observer_tracks_the_paper_sine_with_the_errata_error() {
     let out = run(&mut sup, &mut p, 20_000, |_, _| {});
     let peak_mm = 1e3 * peak_abs(out[18_000..].iter().map(|o| o.tracking_error_m));
     println!("PP + observer, no friction: peak tracking error over the last 2 s = {peak_mm:.4} mm");
-    assert!((peak_mm - 4.83).abs() <= 0.05, "peak tracking error {peak_mm} mm");
-    // The Kv explanation: error amplitude = A·ω / Kv with Kv = 130.2 1/s.
-    let kv = 50.0 * 4.0 * std::f64::consts::PI / peak_mm;
-    assert!((kv - 130.2).abs() < 1.5, "Kv = {kv}");
+    // With N = k1 the loop is T(s) = φ(0)/φ(s), φ the designed characteristic polynomial (the
+    // observer's error has died out), so the error amplitude is A·|1 − φ(0)/φ(jω)| ≈ A·ω/Kv,
+    // Kv = φ(0)/φ'(0) = 130.2 1/s (errata: 4.83 mm). Sampling at 1 kHz and the 1 µm quantum move
+    // it by less than one quantum.
+    let poles = config(&[]).pole_placement.poles;
+    let c = feed_controller::design::characteristic_polynomial::<3>("poles", &poles).unwrap();
+    let s = nalgebra::Complex::new(0.0, 4.0 * std::f64::consts::PI);
+    let phi = s * s * s + s * s * c[2] + s * c[1] + c[0];
+    let expected_mm = 50.0 * (1.0 - c[0] / phi).norm();
+    assert!((expected_mm - 4.83).abs() < 5e-3, "{expected_mm}");
+    assert!((c[0] / c[1] - 130.2).abs() < 0.05, "Kv = {}", c[0] / c[1]);
+    assert!((peak_mm - expected_mm).abs() <= 1e-3, "peak tracking error {peak_mm} mm, expected {expected_mm} mm");
     assert!(out.iter().all(|o| o.model_error_m.is_nan() && o.fault == Fault::None));
     assert!(peak_abs(out.iter().map(|o| o.command_v)) < 10.0, "the paper's sine does not saturate");
 }
@@ -167,7 +175,7 @@ fn mrac_adapts_only_while_active() {
 fn rd3_warm_start_begins_at_the_matching_parameters() {
     let cfg = config(&[]);
     let model = cfg.model;
-    let matching = feed_controller::law::mrac::rd3_matching_parameters(model.gain, [0.0, model.a0, model.a1], &cfg.mrac_rd3)
+    let matching = feed_controller::law::mrac::rd3_matching_parameters(model.gain, model.position_denominator(), &cfg.mrac_rd3)
         .unwrap();
     assert_eq!(&cfg.mrac_rd3.theta_initial[..6], &matching.theta[..]);
     assert_eq!(cfg.mrac_rd3.rho_initial, matching.rho);
@@ -213,14 +221,21 @@ fn invalid_measurement_commands_zero_and_integrates_nothing() {
 }
 
 #[test]
-fn rejected_profile_changes_nothing_and_setpoint_holds() {
+fn rejected_profile_changes_nothing_and_setpoint_is_reached_at_the_limits() {
     let mut sup = Supervisor::new(&config(&[])).unwrap();
     let mut p = plant(false);
     sup.set_setpoint(0.02).unwrap();
     let bad = ReferenceProfile { amplitude_m: 0.5, ..ReferenceProfile::PAPER_SINE };
     assert!(sup.set_profile(&bad).is_err());
+    let fast = ReferenceProfile { frequency_hz: 10.0, ..ReferenceProfile::PAPER_SINE };
+    assert!(sup.set_profile(&fast).unwrap_err().to_string().contains("limits.max_velocity_m_s"));
     let out = run(&mut sup, &mut p, 500, |_, _| {});
-    assert!(out.iter().all(|o| o.reference_m == 0.02));
+    // A jump of 20 mm is a jerk-limited move, not a step: never beyond the setpoint, never faster
+    // than the limit, at rest there well within 0.5 s.
+    let limits = sup.config().limits;
+    assert!(out.iter().all(|o| o.reference_m <= 0.02 && o.reference_velocity_m_s.abs() <= limits.max_velocity_m_s));
+    assert!(out[1].reference_m < 1e-6, "no jump: {}", out[1].reference_m);
+    assert!(out[300..].iter().all(|o| o.reference_m == 0.02));
     assert!((out.last().unwrap().position_m - 0.02).abs() < 2e-6);
 }
 
@@ -242,5 +257,51 @@ fn retuning_the_active_law_is_bumpless() {
     let du = |k: usize| (out[k].command_v - out[k - 1].command_v).abs();
     let normal = (1_500..2_000).map(du).fold(0.0, f64::max);
     assert!(du(2_000) <= normal, "{} vs {normal}", du(2_000));
-    assert_eq!(sup.pole_placement().design().poles.re, [-200.0, -200.0, -800.0]);
+    assert_eq!(sup.pole_placement().design().poles.map(|p| p.re), [-200.0, -200.0, -800.0]);
+}
+
+#[test]
+fn sample_spacing_off_rate_hz_by_more_than_5_percent_is_flagged_and_jitter_is_not() {
+    use feed_controller::params::ControllerConfig;
+    use feed_controller::supervisor::Supervisor;
+    let cfg = ControllerConfig::paper_defaults();
+    // (mean spacing, jitter, flagged): ±30 % makes spacings of 1.6 periods, no gap of whole ones
+    for (spacing, amount, flagged) in [(1.0e-3, 0.2, false), (1.03e-3, 0.2, false), (1.1e-3, 0.2, true), (0.9e-3, 0.2, true), (1.0e-3, 0.3, false)] {
+        let mut sup = Supervisor::new(&cfg).unwrap();
+        let mut last = None;
+        for k in 0..1000 {
+            // jitter every other sample around the mean spacing
+            let jitter = if k % 2 == 0 { amount * spacing } else { -amount * spacing };
+            let t = k as f64 * spacing + if k > 0 { jitter } else { 0.0 };
+            last = Some(sup.update(t, spacing, 0.0));
+        }
+        let out = last.unwrap();
+        assert_eq!(out.sample_period_mismatch, flagged, "spacing {spacing}: mean {}", out.measured_period_s);
+        assert!((out.measured_period_s - spacing).abs() < 0.02 * spacing, "{}", out.measured_period_s);
+    }
+}
+
+#[test]
+fn lost_samples_are_no_wrong_rate_and_a_source_at_half_the_rate_is() {
+    use feed_controller::params::ControllerConfig;
+    use feed_controller::supervisor::Supervisor;
+    let cfg = ControllerConfig::paper_defaults();
+    let dt = cfg.period_s;
+    // 10 % of the samples lost (every 10th, and runs of three): the mean spacing is 1.1 periods,
+    // the rate is right. A source at 500 Hz: every sample two periods after the last.
+    for (lost, flagged) in [(&(|k: usize| k % 10 == 3 || k % 97 < 3) as &dyn Fn(usize) -> bool, false), (&|k: usize| k % 2 == 1, true)] {
+        let mut sup = Supervisor::new(&cfg).unwrap();
+        let (mut last, mut last_t) = (None, 0.0);
+        for k in 0..2000 {
+            if k > 0 && lost(k) {
+                continue;
+            }
+            let t = k as f64 * dt;
+            last = Some(sup.update(t, if k > 0 { t - last_t } else { dt }, 0.0));
+            last_t = t;
+        }
+        let out = last.unwrap();
+        assert_eq!(out.sample_period_mismatch, flagged, "mean spacing {}", out.measured_period_s);
+        assert!(out.measured_period_s > 1.05 * dt, "the reported mean spacing is the real one: {}", out.measured_period_s);
+    }
 }

@@ -9,14 +9,7 @@ use node_support::*;
 
 /// Runs `n` lockstep cycles towards a 10 mm step; returns the peak |command| (far from 0 V).
 async fn drive(peer: &Peer, plant: &mut feed_plant_sim::Plant, n: u64) -> f64 {
-    let mut peak = 0.0f64;
-    for k in 0..n {
-        let y = plant.measured_position_m();
-        let u = peer.exchange(stamp(k, 1_000_000), y).await.voltage;
-        plant.step(u);
-        peak = peak.max(u.abs());
-    }
-    peak
+    drive_from(peer, plant, 0, n, 0).await
 }
 
 const STEP_ARGS: [&str; 4] = ["-p", "reference.waveform:=step", "-p", "reference.amplitude:=0.01"];
@@ -104,6 +97,9 @@ async fn malformed_samples_get_no_command_and_are_logged_once_per_burst() {
         };
         peer.joints.publish(msg).unwrap();
     }
+    // The loop answers the newest queued sample only: had the good one come in the same batch,
+    // the bad ones would be passed over unjudged. The newest of them is judged in any case.
+    controller.log_contains("feed/joint_states sample refused").await;
     let y = plant.measured_position_m();
     let good = peer.exchange(stamp(3, 1_000_000), y).await;
     assert!(good.voltage.is_finite());
@@ -114,5 +110,6 @@ async fn malformed_samples_get_no_command_and_are_logged_once_per_burst() {
     peer.state_where("cycle 3", |s| s.cycle == 3).await;
     let log = controller.log_text();
     assert_eq!(log.matches("feed/joint_states sample refused").count(), 1, "{log}");
-    assert!(log.contains("samples valid again after 3 refused"), "{log}");
+    // 1 to 3 of them, as the three came in one batch or one by one.
+    assert!(["1", "2", "3"].iter().any(|n| log.contains(&format!("samples valid again after {n} refused"))), "{log}");
 }

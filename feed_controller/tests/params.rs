@@ -13,7 +13,9 @@ fn configure_success_with_the_defaults() {
     let cfg = ControllerConfig::from_params(&ParamSet::defaults(&PARAMS)).unwrap();
     assert_eq!(cfg.controller, ControllerKind::PolePlacement);
     assert_eq!(cfg.mrac_structure, MracStructure::RelativeDegree3);
-    assert_eq!((cfg.rate_hz, cfg.period_s, cfg.command_limit_v), (1000.0, 1e-3, 10.0));
+    assert_eq!((cfg.rate_hz, cfg.period_s, cfg.model.command_limit_v), (1000.0, 1e-3, 10.0));
+    // The tables' SI model, in the laws' mm: the paper's own numbers, bit for bit.
+    assert_eq!(cfg.model, feed_controller::design::PlantModel::PAPER);
     // The design was done: K as the errata computes it, N = k1.
     let k = cfg.pole_placement.k;
     assert!((k[0] - 5.0479).abs() < 5e-5 && (k[2] - 1.3995e-4).abs() < 5e-8);
@@ -38,7 +40,7 @@ fn configure_success_with_the_defaults() {
 #[test]
 fn every_row_is_documented_and_its_default_passes_its_own_range() {
     let names = [
-        "controller", "rate_hz", "command_limit_v", "model.gain", "model.a1", "model.a0",
+        "controller", "rate_hz", "command_limit_v", "model.gain_m_per_v_s3", "model.a1", "model.a0",
         "pole_placement.poles_real", "pole_placement.poles_imag", "observer.poles_real", "observer.poles_imag",
         "pole_placement.feedforward", "stroke.min_m", "stroke.max_m", "measurement_timeout_s",
         "bumpless.transfer_time_s", "mrac.structure", "mrac.adaptation_enabled", "mrac.theta_initial",
@@ -91,7 +93,12 @@ fn cross_checks_reject_with_a_reason_and_change_nothing() {
 #[test]
 fn warm_start_theta_goes_to_the_selected_structure_only() {
     let base = ParamSet::defaults(&PARAMS);
-    let theta = [15.509, -5.109, -16.557, -70.732, 106.624, 55.222];
+    // A θ(0) of the rd3 structure's length: its matching point for the nominal model.
+    let defaults = ControllerConfig::paper_defaults();
+    let model = defaults.model;
+    let theta = feed_controller::law::mrac::rd3_matching_parameters(model.gain, model.position_denominator(), &defaults.mrac_rd3)
+        .unwrap()
+        .theta;
     let (set, cfg) = ControllerConfig::with_change(&base, "mrac.theta_initial", &arr(&theta), true).unwrap();
     assert_eq!(cfg.mrac_rd3.theta_initial_len, 6);
     assert_eq!(&cfg.mrac_rd3.theta_initial[..6], &theta);

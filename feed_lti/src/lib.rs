@@ -1,12 +1,24 @@
 //! Exact discretisation of linear time-invariant systems, in the manner of python-control's
 //! `expm`/`c2d`: the matrix exponential ([`expm`]), zero-order hold ([`c2d_zoh`]) and
-//! first-order (triangle) hold ([`c2d_foh`]).
+//! first-order (triangle) hold ([`c2d_foh`]), with the linear solve ([`solve`]) and numerical
+//! rank ([`numerical_rank`]) the design needs.
 //!
-//! Everything is nalgebra fixed-size (`SMatrix`), so nothing allocates; the augmented sizes are
-//! const parameters checked at compile time (`c2d_zoh::<3, 1, 4>`), since stable Rust cannot
-//! write `N + M` in a type. Inputs are checked first and every failure is an [`LtiError`].
+//! The numerics are nalgebra's own: `Matrix::exp` (Al-Mohy & Higham's scaling and squaring with
+//! Padé degrees 3…13, as SciPy's `expm`), `lu()` (partial pivoting) and `full_piv_lu()`; this crate
+//! adds the checks (finite inputs, sample period, near-singular pivots, overflow) and the Van Loan
+//! block matrices. Everything is nalgebra fixed-size (`SMatrix`), so nothing allocates; the
+//! augmented sizes are const parameters checked at compile time (`c2d_zoh::<3, 1, 4>`), since
+//! stable Rust cannot write `N + M` in a type. Every failure is an [`LtiError`].
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Const, DimMin, SMatrix, SVector};
+
+/// The fixed sizes nalgebra's LU and exponential take: every square `Const<N>`. Generic code over
+/// `const N: usize` must say so (`where Const<N>: SquareDim`); concrete sizes need nothing.
+pub trait SquareDim: DimMin<Self, Output = Self> {}
+impl<D: DimMin<D, Output = D>> SquareDim for D {}
+
+mod rk4;
+pub use rk4::simulate_rk4;
 
 /// Why a matrix exponential or discretisation could not be computed.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -15,11 +27,15 @@ pub enum LtiError {
     NonFinite { what: &'static str, value: f64 },
     #[error("sample period must be finite and > 0 s, got {dt_s} s")]
     BadSampleTime { dt_s: f64 },
-    /// The Padé denominator could not be inverted (it cannot be for a finite argument after
-    /// scaling; checked anyway).
-    #[error("the matrix exponential's Padé denominator is singular")]
-    SingularPade,
+    /// `‖A‖₁` so large that the exponential's norm estimates (`‖A^10‖`) would overflow; no real
+    /// `A·dt` comes near it.
+    #[error("the matrix exponential's argument is too large (1-norm {norm:e}, at most {MAX_EXPM_NORM:e})")]
+    TooLarge { norm: f64 },
 }
+
+/// Largest `‖A‖₁` [`expm`] accepts: nalgebra estimates `‖A^10‖₁^{1/10}`, which overflows past
+/// ≈ 1e30 and would then ask for 2⁶⁴ squarings.
+pub const MAX_EXPM_NORM: f64 = 1e30;
 
 fn finite(what: &'static str, value: f64) -> Result<f64, LtiError> {
     if value.is_finite() {
@@ -37,14 +53,10 @@ fn check_period(dt_s: f64) -> Result<(), LtiError> {
     }
 }
 
-/// Degree of the diagonal Padé approximant. With `‖A/2^s‖∞ ≤ 1/2`, the [6/6] approximant's relative
-/// error bound is ≈ 3.4e-16 (Golub & Van Loan, Matrix Computations, Alg. 11.3.1): double precision.
-const PADE_DEGREE: usize = 6;
-
-/// `e^A` by scaling and squaring with a [6/6] Padé approximant (Golub & Van Loan Alg. 11.3.1).
+/// `e^A`, by nalgebra's `Matrix::exp`, with the checks it lacks.
 ///
-/// Fixed size, so nothing allocates. Errors if `A` holds a NaN/Inf ([`LtiError::NonFinite`]) or
-/// the Padé denominator is singular ([`LtiError::SingularPade`]).
+/// Errors: [`LtiError::NonFinite`] for a NaN/Inf in `A` or an overflowing result (`e^A` beyond
+/// f64), [`LtiError::TooLarge`] for `‖A‖₁ > MAX_EXPM_NORM`.
 ///
 /// ```
 /// use nalgebra::Matrix2;
@@ -54,77 +66,60 @@ const PADE_DEGREE: usize = 6;
 /// let e = expm(&Matrix2::new(0.0, t, -t, 0.0)).unwrap();
 /// assert!((e - Matrix2::new(t.cos(), t.sin(), -t.sin(), t.cos())).amax() < 1e-15);
 /// ```
-pub fn expm<const S: usize>(a: &SMatrix<f64, S, S>) -> Result<SMatrix<f64, S, S>, LtiError> {
+pub fn expm<const S: usize>(a: &SMatrix<f64, S, S>) -> Result<SMatrix<f64, S, S>, LtiError>
+where
+    Const<S>: SquareDim,
+{
     for v in a.iter() {
         finite("matrix exponential argument", *v)?;
     }
-    let norm = inf_norm(a);
-    // Smallest s ≥ 0 with ‖A‖/2^s ≤ 1/2.
-    let squarings = if norm > 0.5 { (norm.log2().floor() as i32 + 2).max(0) as u32 } else { 0 };
-    let scaled = a / 2f64.powi(squarings as i32);
-
-    let eye = SMatrix::<f64, S, S>::identity();
-    let (mut num, mut den, mut power) = (eye, eye, eye);
-    let mut c = 1.0;
-    let q = PADE_DEGREE as f64;
-    for k in 1..=PADE_DEGREE {
-        let kf = k as f64;
-        c *= (q - kf + 1.0) / ((2.0 * q - kf + 1.0) * kf);
-        power = scaled * power;
-        num += power * c;
-        if k % 2 == 0 {
-            den += power * c;
-        } else {
-            den -= power * c;
-        }
+    let norm = a.column_iter().map(|c| c.lp_norm(1)).fold(0.0, f64::max);
+    if norm > MAX_EXPM_NORM {
+        return Err(LtiError::TooLarge { norm });
     }
-    let mut e = SMatrix::<f64, S, S>::zeros();
-    for j in 0..S {
-        let col = solve(&den, &num.column(j).into_owned()).ok_or(LtiError::SingularPade)?;
-        e.set_column(j, &col);
-    }
-    for _ in 0..squarings {
-        e = e * e;
+    let e = a.exp();
+    for v in e.iter() {
+        finite("matrix exponential (overflow)", *v)?;
     }
     Ok(e)
 }
 
-fn inf_norm<const S: usize>(a: &SMatrix<f64, S, S>) -> f64 {
-    (0..S).map(|i| a.row(i).iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
-}
-
-/// `m·x = rhs` by Gaussian elimination with partial pivoting (fixed size, no allocation). `None`
-/// if `m` is singular to working precision or the solution is not finite.
-pub fn solve<const N: usize>(m: &SMatrix<f64, N, N>, rhs: &SVector<f64, N>) -> Option<SVector<f64, N>> {
-    let mut a = *m;
-    let mut x = *rhs;
-    let scale = a.amax();
+/// `m·x = rhs` by nalgebra's LU with partial pivoting (fixed size, no allocation). `None` if `m` is
+/// singular to working precision (a pivot at most `N·ε` of `m`'s largest entry: nalgebra itself
+/// refuses only an exact zero) or the solution is not finite.
+pub fn solve<const N: usize>(m: &SMatrix<f64, N, N>, rhs: &SVector<f64, N>) -> Option<SVector<f64, N>>
+where
+    Const<N>: SquareDim,
+{
+    let scale = m.amax();
     if !scale.is_finite() || scale <= 0.0 {
         return None;
     }
-    for k in 0..N {
-        let p = (k..N).max_by(|&i, &j| a[(i, k)].abs().total_cmp(&a[(j, k)].abs()))?;
-        if a[(p, k)].abs() <= scale * f64::EPSILON * N as f64 {
-            return None;
-        }
-        a.swap_rows(k, p);
-        x.swap_rows(k, p);
-        for i in k + 1..N {
-            let f = a[(i, k)] / a[(k, k)];
-            for j in k..N {
-                a[(i, j)] -= f * a[(k, j)];
-            }
-            x[i] -= f * x[k];
-        }
+    let lu = m.lu();
+    if lu.u().diagonal().iter().any(|p| p.abs() <= scale * f64::EPSILON * N as f64) {
+        return None;
     }
-    for k in (0..N).rev() {
-        let mut s = x[k];
-        for j in k + 1..N {
-            s -= a[(k, j)] * x[j];
-        }
-        x[k] = s / a[(k, k)];
-    }
+    let x = lu.solve(rhs)?;
     x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// Numerical rank of a square matrix: nalgebra's LU with full pivoting after scaling every column
+/// to unit length (the feed plant's controllability matrix spans eleven decades, so a plain absolute
+/// tolerance would call it rank-deficient); pivots, largest first, are counted while above `16·N·ε`.
+pub fn numerical_rank<const N: usize>(m: &SMatrix<f64, N, N>) -> usize
+where
+    Const<N>: SquareDim,
+{
+    let mut w = *m;
+    for mut col in w.column_iter_mut() {
+        let norm = col.norm();
+        if norm > 0.0 && norm.is_finite() {
+            col.unscale_mut(norm);
+        }
+    }
+    let tol = N as f64 * f64::EPSILON * 16.0;
+    let u = w.full_piv_lu().u();
+    u.diagonal().iter().take_while(|p| p.abs() > tol).count()
 }
 
 /// Fills the top block rows `[A·dt, B/‖b_j‖·dt]` of an augmented matrix and returns the column
@@ -179,7 +174,10 @@ pub fn c2d_zoh<const N: usize, const M: usize, const S: usize>(
     a: &SMatrix<f64, N, N>,
     b: &SMatrix<f64, N, M>,
     dt_s: f64,
-) -> Result<(SMatrix<f64, N, N>, SMatrix<f64, N, M>), LtiError> {
+) -> Result<(SMatrix<f64, N, N>, SMatrix<f64, N, M>), LtiError>
+where
+    Const<S>: SquareDim,
+{
     const { assert!(S == N + M, "c2d_zoh: S must equal N + M") };
     check_period(dt_s)?;
     let mut aug = SMatrix::<f64, S, S>::zeros();
@@ -209,7 +207,10 @@ pub fn c2d_foh<const N: usize, const M: usize, const S: usize>(
     a: &SMatrix<f64, N, N>,
     b: &SMatrix<f64, N, M>,
     dt_s: f64,
-) -> Result<(SMatrix<f64, N, N>, SMatrix<f64, N, M>, SMatrix<f64, N, M>), LtiError> {
+) -> Result<(SMatrix<f64, N, N>, SMatrix<f64, N, M>, SMatrix<f64, N, M>), LtiError>
+where
+    Const<S>: SquareDim,
+{
     const { assert!(S == N + 2 * M, "c2d_foh: S must equal N + 2·M") };
     check_period(dt_s)?;
     let mut aug = SMatrix::<f64, S, S>::zeros();

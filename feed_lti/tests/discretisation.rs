@@ -1,7 +1,7 @@
-//! The matrix exponential and the hold discretisations against independent references: Taylor
-//! series, group properties, closed forms.
+//! The matrix exponential, the hold discretisations, the solve and the rank against independent
+//! references: Taylor series, group properties, closed forms, textbook systems.
 
-use feed_lti::{c2d_foh, c2d_zoh, expm, LtiError};
+use feed_lti::{c2d_foh, c2d_zoh, expm, numerical_rank, solve, LtiError, MAX_EXPM_NORM};
 use nalgebra::{Matrix2, Matrix3, Matrix4, SMatrix, Vector2, Vector3};
 
 /// SplitMix64: a tiny seeded generator, so the random systems are the same on every run.
@@ -107,4 +107,56 @@ fn bad_inputs_are_typed_errors() {
     assert!(matches!(c2d_zoh::<1, 1, 2>(&a, &nan_b, 1e-3), Err(LtiError::NonFinite { what: "input matrix entry", .. })));
     let inf_a = SMatrix::<f64, 1, 1>::new(f64::INFINITY);
     assert!(matches!(c2d_foh::<1, 1, 3>(&inf_a, &b, 1e-3), Err(LtiError::NonFinite { .. })));
+}
+
+#[test]
+fn expm_refuses_what_would_overflow() {
+    // e^800 is beyond f64; a norm past the estimator's range is refused before any arithmetic.
+    assert!(matches!(expm(&Matrix2::new(800.0, 0.0, 0.0, 0.0)), Err(LtiError::NonFinite { .. })));
+    let huge = Matrix2::new(0.0, MAX_EXPM_NORM * 2.0, 0.0, 0.0);
+    assert!(matches!(expm(&huge), Err(LtiError::TooLarge { .. })));
+    // A large but stable argument is fine: e^{−1e6} underflows to 0 exactly.
+    assert_eq!(expm(&Matrix2::new(-1e6, 0.0, 0.0, -1e6)).unwrap(), Matrix2::zeros());
+}
+
+#[test]
+fn solve_matches_known_solutions_and_refuses_singular_systems() {
+    // A permutation-needing system (zero leading pivot) with the solution [1, 2, 3].
+    let m = Matrix3::new(0.0, 2.0, 1.0, 1.0, 1.0, 1.0, 4.0, -1.0, 2.0);
+    let x = Vector3::new(1.0, 2.0, 3.0);
+    let got = solve(&m, &(m * x)).unwrap();
+    assert!((got - x).amax() < 1e-15, "{got}");
+    // The 3×3 Hilbert matrix: cond ≈ 524, its inverse is integer (Higham, Accuracy and Stability, §28.1).
+    let h = Matrix3::from_fn(|i, j| 1.0 / (i + j + 1) as f64);
+    let first_column = solve(&h, &Vector3::new(1.0, 0.0, 0.0)).unwrap();
+    assert!((first_column - Vector3::new(9.0, -36.0, 30.0)).amax() < 1e-12, "{first_column}");
+    // Exactly and numerically singular, zero and non-finite: no solution.
+    let singular = Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 1.0, 0.0, 1.0);
+    assert_eq!(solve(&singular, &Vector3::new(1.0, 2.0, 3.0)), None);
+    let nearly = Matrix2::new(1.0, 1.0, 1.0, 1.0 + 1e-17);
+    assert_eq!(solve(&nearly, &Vector2::new(1.0, 2.0)), None);
+    assert_eq!(solve(&Matrix2::zeros(), &Vector2::new(1.0, 2.0)), None);
+    assert_eq!(solve(&Matrix2::new(f64::NAN, 0.0, 0.0, 1.0), &Vector2::new(1.0, 2.0)), None);
+}
+
+#[test]
+fn numerical_rank_of_textbook_and_badly_scaled_matrices() {
+    assert_eq!(numerical_rank(&Matrix3::<f64>::identity()), 3);
+    assert_eq!(numerical_rank(&Matrix3::<f64>::zeros()), 0);
+    // Rows 1 and 2 dependent; and a rank-one outer product.
+    assert_eq!(numerical_rank(&Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 1.0, 0.0, 1.0)), 2);
+    let u = Vector3::new(1.0, -2.0, 0.5);
+    assert_eq!(numerical_rank(&(u * Vector3::new(3.0, 1.0, 7.0).transpose())), 1);
+    // Columns eleven decades apart (as the feed plant's controllability matrix) are still full rank,
+    // and a column that is a multiple of another at that scale is still found dependent.
+    let wide = Matrix3::new(0.0, 0.0, 7.0e6, 0.0, 7.0e6, -4.7e8, 1.0, -67.3, -3.1e4);
+    assert_eq!(numerical_rank(&wide), 3);
+    let mut dependent = wide;
+    dependent.set_column(2, &(wide.column(1) * 1e9));
+    assert_eq!(numerical_rank(&dependent), 2);
+    // The double integrator with B = [0, 1] is controllable: Wc = [[0, 1], [1, 0]]; with B = [1, 0] not.
+    let a = Matrix2::new(0.0, 1.0, 0.0, 0.0);
+    let wc = |b: Vector2<f64>| Matrix2::from_columns(&[b, a * b]);
+    assert_eq!(numerical_rank(&wc(Vector2::new(0.0, 1.0))), 2);
+    assert_eq!(numerical_rank(&wc(Vector2::new(1.0, 0.0))), 1);
 }

@@ -14,7 +14,7 @@
 use std::io::Read;
 use std::process::ExitCode;
 
-use feed_msgs::{builtin_interfaces::*, msg::*, rcl_interfaces::*, rosgraph_msgs::*, sensor_msgs::*, std_msgs::*};
+use feed_msgs::{action::*, builtin_interfaces::*, msg::*, rcl_interfaces::*, rosgraph_msgs::*, sensor_msgs::*, std_msgs::*};
 use feed_msgs::{from_cdr, from_cdr_exact, to_cdr, RosMessage, KNOWN_TYPES};
 
 fn hex(bytes: &[u8]) -> String {
@@ -62,7 +62,7 @@ fn dispatch(cmd: &str, ty: &str, input: &str) -> Option<Result<String, String>> 
     }
     by_name!(
         Time, Header, Float64, JointState, Clock, Log, ParameterEvent, Parameter, ParameterValue,
-        ReferenceProfile, DriveCommand, ControllerState
+        ReferenceProfile, DriveCommand, ControllerState, DrillCycleGoal, DrillCycleResult, DrillCycleFeedback
     );
     None
 }

@@ -15,6 +15,7 @@
 
 mod cdr;
 pub mod spec;
+pub mod topics;
 mod type_hash;
 mod type_name;
 mod types;
@@ -23,7 +24,7 @@ pub use cdr::{from_cdr, from_cdr_exact, from_cdr_prefix, to_cdr, to_cdr_into, tr
 pub use spec::{MsgSpec, SpecError};
 pub use type_hash::{type_hash_of, TypeHashError};
 pub use type_name::{split_type_name, TypeName, TypeNameError};
-pub use types::{builtin_interfaces, msg, rcl_interfaces, rosgraph_msgs, sensor_msgs, std_msgs};
+pub use types::{action, builtin_interfaces, msg, rcl_interfaces, rosgraph_msgs, sensor_msgs, std_msgs};
 
 use serde::{de::DeserializeOwned, Serialize};
 
@@ -52,7 +53,8 @@ pub trait RosMessage: Serialize + DeserializeOwned {
     }
 }
 
-/// The .msg text of a message type this crate knows, by `pkg/msg/Type` or `pkg/Type`.
+/// The .msg text of a message type this crate knows, by `pkg/msg/Type` or `pkg/Type` (or
+/// `pkg/action/Name_Goal` etc.: that section of the .action file).
 pub fn definition_of(type_name: &str) -> Option<&'static str> {
     use builtin_interfaces::*;
     use msg::*;
@@ -60,10 +62,8 @@ pub fn definition_of(type_name: &str) -> Option<&'static str> {
     use rosgraph_msgs::*;
     use sensor_msgs::*;
     use std_msgs::*;
+    use action::*;
     let t = split_type_name(type_name).ok()?;
-    if t.kind != "msg" {
-        return None;
-    }
     macro_rules! find {
         ($($ty:ty),*) => {
             $( if split_type_name(<$ty>::TYPE_NAME).ok()?.same_type(&t) { return Some(<$ty>::DEFINITION); } )*
@@ -71,12 +71,12 @@ pub fn definition_of(type_name: &str) -> Option<&'static str> {
     }
     find!(
         Time, Header, Float64, JointState, Clock, Log, ParameterEvent, Parameter, ParameterValue,
-        ReferenceProfile, DriveCommand, ControllerState
+        ReferenceProfile, DriveCommand, ControllerState, DrillCycleGoal, DrillCycleResult, DrillCycleFeedback
     );
     None
 }
 
-/// Every message type name this crate defines.
+/// Every message type name this crate defines (the actions' goal, result and feedback included).
 pub const KNOWN_TYPES: &[&str] = &[
     "builtin_interfaces/msg/Time",
     "std_msgs/msg/Header",
@@ -90,4 +90,7 @@ pub const KNOWN_TYPES: &[&str] = &[
     "feed_msgs/msg/ReferenceProfile",
     "feed_msgs/msg/DriveCommand",
     "feed_msgs/msg/ControllerState",
+    "feed_msgs/action/DrillCycle_Goal",
+    "feed_msgs/action/DrillCycle_Result",
+    "feed_msgs/action/DrillCycle_Feedback",
 ];

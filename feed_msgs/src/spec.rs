@@ -150,6 +150,8 @@ pub struct Constant {
 #[derive(Debug, Clone, PartialEq)]
 pub struct MsgSpec {
     pub package: String,
+    /// `msg`, or `action` for the goal, result and feedback sections of an .action file.
+    pub kind: String,
     pub name: String,
     pub fields: Vec<Field>,
     pub constants: Vec<Constant>,
@@ -225,7 +227,7 @@ fn parse_type(package: &str, token: &str) -> Option<FieldType> {
 /// Parses a .msg text of type `package/msg/name`.
 pub fn parse_msg(package: &str, name: &str, text: &str) -> Result<MsgSpec, SpecError> {
     let type_name = format!("{package}/msg/{name}");
-    let mut spec = MsgSpec { package: package.into(), name: name.into(), fields: vec![], constants: vec![] };
+    let mut spec = MsgSpec { package: package.into(), kind: "msg".into(), name: name.into(), fields: vec![], constants: vec![] };
     let mut seen = HashSet::new();
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
@@ -270,7 +272,9 @@ impl MsgSpec {
     /// Parses the .msg text of `type_name` (`pkg/msg/Type` or `pkg/Type`).
     pub fn parse(type_name: &str, text: &str) -> Result<Self, SpecError> {
         let t = split_type_name(type_name)?;
-        parse_msg(t.package, t.name, text)
+        let mut spec = parse_msg(t.package, t.name, text)?;
+        spec.kind = t.kind.into();
+        Ok(spec)
     }
 
     /// The nested types this message uses directly, as `pkg/Type`, sorted and unique.

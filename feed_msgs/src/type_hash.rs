@@ -43,7 +43,7 @@ fn primitive_id(p: Primitive) -> (u8, u64) {
 }
 
 fn describe(spec: &MsgSpec, out: &mut String) -> Result<(), TypeHashError> {
-    let full = format!("{}/msg/{}", spec.package, spec.name);
+    let full = format!("{}/{}/{}", spec.package, spec.kind, spec.name);
     if spec.fields.is_empty() {
         return Err(TypeHashError::Empty(full));
     }

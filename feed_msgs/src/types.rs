@@ -26,6 +26,11 @@ pub mod builtin_interfaces {
     ros_message!(Time, "builtin_interfaces/msg/Time", "../ros/builtin_interfaces/msg/Time.msg");
 
     impl Time {
+        /// The epoch (also ROS time before the first /clock message).
+        pub const ZERO: Time = Time { sec: 0, nanosec: 0 };
+        pub const fn new(sec: i32, nanosec: u32) -> Self {
+            Time { sec, nanosec }
+        }
         /// From nanoseconds since the epoch (negative times round towards −∞ in `sec`;
         /// seconds outside the i32 range saturate).
         pub fn from_nanos(nanos: i64) -> Self {
@@ -248,10 +253,12 @@ pub mod msg {
         /// [V]
         pub command_unsaturated: f64,
         pub saturated: bool,
-        /// MRAC parameter vector; empty for pole placement.
+        /// θ of the configured MRAC structure whatever law is active (4 values for paper, 6 for
+        /// relative_degree_3; held, not adapting, under pole placement).
         pub theta: Vec<f64>,
-        /// MRAC high-frequency gain estimate; NaN for pole placement.
+        /// ρ of relative_degree_3 (held under pole placement); NaN for the paper structure.
         pub rho: f64,
+        /// The active law adapts: mrac with mrac.adaptation_enabled; false under pole placement.
         pub adaptation_enabled: bool,
         pub measurement_timed_out: bool,
         pub rejected_references: u64,
@@ -260,6 +267,142 @@ pub mod msg {
         pub compute_time: f64,
         /// [s]
         pub loop_latency: f64,
+        /// [V]
+        pub friction_compensation: f64,
+        /// [V]
+        pub disturbance_estimate: f64,
+        /// [s]
+        pub measured_period: f64,
+        pub sample_period_mismatch: bool,
+        pub mrac_guard_trips: u64,
+        pub mrac_fallback_active: bool,
+        /// The running drill cycle's phase (`approach`, `feed`, …); empty when none runs.
+        pub drill_phase: String,
+        /// Measurements refused (implausible, stamp, malformed) since start.
+        pub refused_joint_states: u64,
+        pub refused_setpoints: u64,
+        pub refused_reference_profiles: u64,
+        /// Interruptions longer than measurement_timeout_s since start, and the last one's length [s].
+        pub stalls: u64,
+        pub last_stall_duration: f64,
     }
     ros_message!(ControllerState, "feed_msgs/msg/ControllerState", "../msg/ControllerState.msg");
+}
+
+/// Section `index` (0 = goal, 1 = result, 2 = feedback) of an .action text: the lines between
+/// its `---` separators, as rosidl splits the file (the separator lines belong to no section).
+pub(crate) const fn action_section(text: &'static str, index: usize) -> &'static str {
+    let b = text.as_bytes();
+    let (mut start, mut i, mut section) = (0, 0, 0);
+    while i <= b.len() {
+        // a line "---" (also the last line without a newline) ends a section
+        let at_line_start = i == 0 || b[i - 1] == b'\n';
+        let is_separator = at_line_start
+            && i + 3 <= b.len()
+            && b[i] == b'-'
+            && b[i + 1] == b'-'
+            && b[i + 2] == b'-'
+            && (i + 3 == b.len() || b[i + 3] == b'\n');
+        if is_separator || i == b.len() {
+            if section == index {
+                let (head, _) = b.split_at(i);
+                let (_, body) = head.split_at(start);
+                return match std::str::from_utf8(body) {
+                    Ok(s) => s,
+                    Err(_) => panic!("an .action section is not UTF-8"),
+                };
+            }
+            if i == b.len() {
+                break;
+            }
+            section += 1;
+            start = if i + 4 <= b.len() { i + 4 } else { b.len() };
+            i = start;
+            continue;
+        }
+        i += 1;
+    }
+    panic!("an .action text has fewer sections than asked for")
+}
+
+/// The feed axis's actions (`feed_msgs/action/*`; definitions in `feed_msgs/action/*.action`).
+/// Each action's goal, result and feedback are the message types rosidl generates as
+/// `pkg/action/Name_Goal`, `_Result` and `_Feedback`; the service and topic wrappers around them
+/// (goal id, status) are ros2-client's `action` types.
+pub mod action {
+    use super::*;
+
+    const DRILL_CYCLE: &str = include_str!("../action/DrillCycle.action");
+
+    /// `feed_msgs/action/DrillCycle_Goal`: one drilling cycle (positions [m] along the axis,
+    /// positive into the work).
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct DrillCycleGoal {
+        /// Where the tool meets the workpiece [m].
+        pub surface_position: f64,
+        /// Hole depth below the surface [m] (> 0).
+        pub depth: f64,
+        /// Feed velocity while cutting [m/s] (> 0).
+        pub feed_rate: f64,
+        /// The rapid approach ends this far before the surface [m] (0 = the controller's default).
+        pub approach_clearance: f64,
+        /// Approach and retract velocity [m/s] (0 = limits.max_velocity_m_s).
+        pub rapid_velocity: f64,
+        /// Time held at depth [s].
+        pub dwell_time: f64,
+        /// Where the axis goes after the dwell [m].
+        pub retract_position: f64,
+        /// 0 = one continuous feed; else clear chips every `peck_depth` [m].
+        pub peck_depth: f64,
+    }
+    impl RosMessage for DrillCycleGoal {
+        const TYPE_NAME: &'static str = "feed_msgs/action/DrillCycle_Goal";
+        const DEFINITION: &'static str = action_section(DRILL_CYCLE, 0);
+    }
+
+    /// `feed_msgs/action/DrillCycle_Result`.
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct DrillCycleResult {
+        pub success: bool,
+        /// Why it failed, was rejected or cancelled.
+        pub message: String,
+        /// Position at the end of the dwell − surface_position [m].
+        pub depth_reached: f64,
+        /// depth_reached − depth [m].
+        pub depth_error: f64,
+        /// Largest excursion beyond surface_position + depth [m].
+        pub max_overshoot: f64,
+        /// Peak |measured feed rate − feed_rate| while cutting, 10 ms mean [m/s].
+        pub feed_rate_ripple: f64,
+        /// Goal accepted → at retract_position [s].
+        pub cycle_time: f64,
+    }
+    impl RosMessage for DrillCycleResult {
+        const TYPE_NAME: &'static str = "feed_msgs/action/DrillCycle_Result";
+        const DEFINITION: &'static str = action_section(DRILL_CYCLE, 1);
+    }
+
+    /// `feed_msgs/action/DrillCycle_Feedback`.
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct DrillCycleFeedback {
+        /// `approach`, `feed`, `peck_retract`, `peck_return`, `dwell`, `retract`.
+        pub phase: String,
+        /// [m]
+        pub position: f64,
+        /// [m]
+        pub depth_remaining: f64,
+        /// [m]
+        pub tracking_error: f64,
+        /// Measured [m/s].
+        pub feed_rate: f64,
+        /// Estimated input-referred disturbance [V].
+        pub thrust_estimate: f64,
+    }
+    impl RosMessage for DrillCycleFeedback {
+        const TYPE_NAME: &'static str = "feed_msgs/action/DrillCycle_Feedback";
+        const DEFINITION: &'static str = action_section(DRILL_CYCLE, 2);
+    }
+
+    /// The action's type name, `feed_msgs/action/DrillCycle`.
+    pub const DRILL_CYCLE_TYPE: &str = "feed_msgs/action/DrillCycle";
 }

@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use feed_msgs::spec::{ArrayKind, BaseType, MsgSpec, Primitive};
-use feed_msgs::{builtin_interfaces::*, msg::*, rcl_interfaces::*, rosgraph_msgs::*, sensor_msgs::*, std_msgs::*};
+use feed_msgs::{action::*, builtin_interfaces::*, msg::*, rcl_interfaces::*, rosgraph_msgs::*, sensor_msgs::*, std_msgs::*};
 use feed_msgs::{definition_of, from_cdr, from_cdr_exact, to_cdr, to_cdr_into, CdrError, RosMessage, KNOWN_TYPES};
 use serde::de::{self, DeserializeSeed, Deserializer, SeqAccess, Visitor};
 
@@ -146,6 +146,58 @@ fn rust_structs_match_msg_files() {
     check_fields::<ReferenceProfile>();
     check_fields::<DriveCommand>();
     check_fields::<ControllerState>();
+    check_fields::<DrillCycleGoal>();
+    check_fields::<DrillCycleResult>();
+    check_fields::<DrillCycleFeedback>();
+}
+
+/// The goal, result and feedback are the three sections of the .action file, each without the
+/// `---` lines, so together (with the separators) they are the whole file.
+#[test]
+fn drill_cycle_sections_are_the_action_file() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("action/DrillCycle.action");
+    let file = std::fs::read_to_string(path).unwrap();
+    let joined = [DrillCycleGoal::DEFINITION, DrillCycleResult::DEFINITION, DrillCycleFeedback::DEFINITION].join("---\n");
+    assert_eq!(joined, file);
+    let fields = |def: &str, ty: &str| -> Vec<String> {
+        MsgSpec::parse(ty, def).unwrap().fields.into_iter().map(|f| f.name).collect()
+    };
+    assert_eq!(
+        fields(DrillCycleGoal::DEFINITION, DrillCycleGoal::TYPE_NAME),
+        ["surface_position", "depth", "feed_rate", "approach_clearance", "rapid_velocity", "dwell_time", "retract_position", "peck_depth"]
+    );
+    assert_eq!(
+        fields(DrillCycleResult::DEFINITION, DrillCycleResult::TYPE_NAME),
+        ["success", "message", "depth_reached", "depth_error", "max_overshoot", "feed_rate_ripple", "cycle_time"]
+    );
+    assert_eq!(
+        fields(DrillCycleFeedback::DEFINITION, DrillCycleFeedback::TYPE_NAME),
+        ["phase", "position", "depth_remaining", "tracking_error", "feed_rate", "thrust_estimate"]
+    );
+}
+
+#[test]
+fn drill_cycle_round_trips() {
+    let goal = DrillCycleGoal {
+        surface_position: 0.02,
+        depth: 0.01,
+        feed_rate: 0.002,
+        approach_clearance: 0.001,
+        rapid_velocity: 0.05,
+        dwell_time: 0.2,
+        retract_position: 0.0,
+        peck_depth: 0.0025,
+    };
+    let bytes = to_cdr(&goal);
+    assert_eq!(bytes.len(), 4 + 8 * 8);
+    assert_eq!(from_cdr_exact::<DrillCycleGoal>(&bytes).unwrap(), goal);
+    let result = DrillCycleResult { success: true, message: "ok".into(), depth_reached: 0.01, ..Default::default() };
+    // bool, then the string's u32 length at offset 4, "ok\0", padding to 8, five float64
+    let bytes = to_cdr(&result);
+    assert_eq!(bytes.len(), 4 + 4 + 4 + 3 + 5 + 5 * 8);
+    assert_eq!(from_cdr_exact::<DrillCycleResult>(&bytes).unwrap(), result);
+    let fb = DrillCycleFeedback { phase: "feed".into(), position: 0.0251, thrust_estimate: 1.5, ..Default::default() };
+    assert_eq!(from_cdr_exact::<DrillCycleFeedback>(&to_cdr(&fb)).unwrap(), fb);
 }
 
 #[test]
@@ -159,8 +211,8 @@ fn feed_msgs_definitions_are_the_msg_files() {
         assert_eq!(std::fs::read_to_string(dir.join(format!("{ty}.msg"))).unwrap(), def);
     }
     let state = MsgSpec::parse(ControllerState::TYPE_NAME, ControllerState::DEFINITION).unwrap();
-    assert_eq!(state.fields.len(), 22);
-    assert_eq!(state.fields.last().unwrap().name, "loop_latency");
+    assert_eq!(state.fields.len(), 34);
+    assert_eq!(state.fields.last().unwrap().name, "last_stall_duration");
 }
 
 #[test]

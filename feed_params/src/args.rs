@@ -1,7 +1,7 @@
 //! The standard ROS 2 command line: `--ros-args -p name:=value --params-file FILE -r from:=to
 //! -r __node:=name -r __ns:=/ns --log-level LEVEL [--]`, possibly several `--ros-args` blocks.
 
-use crate::yaml::yaml_to_value;
+use crate::yaml::{parse_param_text, YamlParam};
 use crate::Value;
 use std::path::PathBuf;
 
@@ -17,7 +17,10 @@ pub struct RosArgs {
     pub node_name: Option<String>,
     /// `-r __ns:=/ns`
     pub namespace: Option<String>,
+    /// The last `--log-level` (kept for callers that read one level).
     pub log_level: Option<String>,
+    /// Every `--log-level`, in order: `LEVEL` or `logger_name:=LEVEL` (rcl takes several).
+    pub log_levels: Vec<String>,
     /// Everything outside the `--ros-args` blocks (the program's own arguments).
     pub rest: Vec<String>,
 }
@@ -60,9 +63,9 @@ pub fn parse_ros_args<I: IntoIterator<Item = String>>(args: I) -> Result<RosArgs
             "--ros-args" => {}
             "-p" | "--param" => {
                 let (name, text) = split_assign(&next(&arg)?, "parameter")?;
-                let yaml: serde_yaml::Value = serde_yaml::from_str(&text)
-                    .unwrap_or(serde_yaml::Value::String(text.clone()));
-                let value = yaml_to_value(&yaml).map_err(|e| RosArgsError(format!("-p {name}: {e}")))?;
+                let value = parse_param_text(&text)
+                    .and_then(YamlParam::into_value)
+                    .map_err(|e| RosArgsError(format!("-p {name}: {e}")))?;
                 out.params.push((name, value));
             }
             "--params-file" => out.params_files.push(PathBuf::from(next(&arg)?)),
@@ -78,7 +81,11 @@ pub fn parse_ros_args<I: IntoIterator<Item = String>>(args: I) -> Result<RosArgs
                     _ => out.remaps.push(Remap { node, from, to }),
                 }
             }
-            "--log-level" => out.log_level = Some(next(&arg)?),
+            "--log-level" => {
+                let level = next(&arg)?;
+                out.log_levels.push(level.clone());
+                out.log_level = Some(level);
+            }
             "-e" | "--enclave" | "--log-config-file" => {
                 next(&arg)?;
             }
@@ -115,6 +122,9 @@ mod tests {
         assert_eq!(a.node_name.as_deref(), Some("fc2"));
         assert_eq!(a.namespace.as_deref(), Some("/arm1"));
         assert_eq!(a.log_level.as_deref(), Some("debug"));
+        assert_eq!(a.log_levels, vec!["debug".to_string()]);
+        let b = parse_ros_args(args("--ros-args --log-level warn --log-level rustdds:=debug")).unwrap();
+        assert_eq!(b.log_levels, vec!["warn".to_string(), "rustdds:=debug".to_string()]);
     }
 
     #[test]

@@ -10,7 +10,10 @@ mod yaml;
 pub mod scheduling;
 
 pub use args::{parse_ros_args, RosArgs, RosArgsError};
-pub use yaml::{load_params_file, load_params_file_for, parse_params_yaml, parse_params_yaml_for, yaml_to_value};
+pub use yaml::{
+    load_params_file, load_params_file_for, parse_param_text, parse_params_yaml, parse_params_yaml_for, yaml_param, yaml_to_value,
+    YamlParam,
+};
 
 use std::borrow::Cow;
 use std::fmt;
@@ -136,6 +139,35 @@ pub struct ParamSpec {
     pub description: &'static str,
     /// May be changed while the node runs (`ros2 param set`); otherwise read-only after start-up.
     pub runtime: bool,
+}
+
+/// The constructors every node's table is written with: one row each, changeable at run time
+/// unless the name says `start_only` (read once at start-up, read-only while the node runs).
+pub mod spec {
+    use super::{ParamSpec, Range, Value};
+    use std::borrow::Cow;
+
+    pub const fn double(name: &'static str, default: f64, range: Range, unit: &'static str, description: &'static str) -> ParamSpec {
+        ParamSpec { name, default: Value::Double(default), range, unit, description, runtime: true }
+    }
+
+    /// [`double`], read once at start-up. (A `const fn` cannot take a `ParamSpec` by value to
+    /// flip its flag: its `Cow` has drop glue, so the variant is a constructor of its own.)
+    pub const fn double_start_only(name: &'static str, default: f64, range: Range, unit: &'static str, description: &'static str) -> ParamSpec {
+        ParamSpec { name, default: Value::Double(default), range, unit, description, runtime: false }
+    }
+
+    pub const fn array(name: &'static str, default: &'static [f64], range: Range, unit: &'static str, description: &'static str) -> ParamSpec {
+        ParamSpec { name, default: Value::DoubleArray(Cow::Borrowed(default)), range, unit, description, runtime: true }
+    }
+
+    pub const fn flag(name: &'static str, default: bool, description: &'static str) -> ParamSpec {
+        ParamSpec { name, default: Value::Bool(default), range: Range::Any, unit: "", description, runtime: true }
+    }
+
+    pub const fn choice(name: &'static str, default: &'static str, options: &'static [&'static str], description: &'static str) -> ParamSpec {
+        ParamSpec { name, default: Value::String(Cow::Borrowed(default)), range: Range::OneOf(options), unit: "", description, runtime: true }
+    }
 }
 
 impl ParamSpec {

@@ -3,31 +3,80 @@
 //! `friction.coulomb`).
 
 use crate::Value;
-use serde_yaml::Value as Yaml;
+use serde_yaml_ng::Value as Yaml;
 use std::borrow::Cow;
 use std::path::Path;
 
-/// Converts one YAML scalar or list, as `-p name:=value` and params files give it.
-pub fn yaml_to_value(y: &Yaml) -> Result<Value, String> {
+/// A parameter value as ROS 2 reads it from YAML (`ros2 param set`, `-p name:=value`, params files):
+/// the one typing of YAML scalars and lists in the workspace. Nodes take the kinds their tables
+/// have ([`yaml_to_value`]); feedctl passes every kind on to any ROS node.
+#[derive(Debug, Clone, PartialEq)]
+pub enum YamlParam {
+    Bool(bool),
+    Integer(i64),
+    Double(f64),
+    String(String),
+    BoolArray(Vec<bool>),
+    /// A list of numbers (integers included) or the empty list.
+    DoubleArray(Vec<f64>),
+    StringArray(Vec<String>),
+}
+
+/// Types one YAML value: `1000` → integer, `1000.0` / `1e3` / `.inf` → double, `true` → bool, text →
+/// string, a list of numbers (or `[]`) → double array, of booleans → bool array, of strings → string
+/// array. Null, maps, tags, mixed lists and integers beyond i64 are errors saying so.
+pub fn yaml_param(y: &Yaml) -> Result<YamlParam, String> {
+    let number = |n: &serde_yaml_ng::Number| match (n.as_i64(), n.is_f64()) {
+        (Some(i), _) => Ok(YamlParam::Integer(i)),
+        (None, true) => Ok(YamlParam::Double(n.as_f64().unwrap_or(f64::NAN))),
+        _ => Err(format!("number {n} does not fit a 64-bit parameter")),
+    };
     match y {
-        Yaml::Bool(b) => Ok(Value::Bool(*b)),
-        Yaml::Number(n) => match (n.as_i64(), n.as_f64()) {
-            (Some(i), _) => Ok(Value::Integer(i)),
-            (None, Some(f)) => Ok(Value::Double(f)),
-            _ => Err(format!("number {n} does not fit a 64-bit parameter")),
-        },
-        Yaml::String(s) => Ok(Value::string(s.clone())),
-        Yaml::Sequence(items) => items
-            .iter()
-            .map(|item| match item {
-                Yaml::Number(n) => n.as_f64().ok_or_else(|| format!("{n} is not a double")),
-                other => Err(format!("arrays must hold numbers, found {other:?}")),
-            })
-            .collect::<Result<Vec<f64>, String>>()
-            .map(|v| Value::DoubleArray(Cow::Owned(v))),
+        Yaml::Bool(b) => Ok(YamlParam::Bool(*b)),
+        Yaml::Number(n) => number(n),
+        Yaml::String(s) => Ok(YamlParam::String(s.clone())),
+        Yaml::Sequence(items) if items.is_empty() => Ok(YamlParam::DoubleArray(Vec::new())),
+        Yaml::Sequence(items) => {
+            if let Some(b) = items.iter().map(Yaml::as_bool).collect::<Option<Vec<_>>>() {
+                Ok(YamlParam::BoolArray(b))
+            } else if let Some(d) = items.iter().map(Yaml::as_f64).collect::<Option<Vec<_>>>() {
+                Ok(YamlParam::DoubleArray(d))
+            } else if let Some(s) = items.iter().map(|v| v.as_str().map(str::to_string)).collect::<Option<Vec<_>>>() {
+                Ok(YamlParam::StringArray(s))
+            } else {
+                Err(format!("a list must hold numbers, booleans or strings, one kind only, found {items:?}"))
+            }
+        }
         Yaml::Null => Err("a parameter cannot be null".into()),
         other => Err(format!("unsupported parameter value {other:?}")),
     }
+}
+
+/// A value typed on a command line (`-p name:=value`, `feedctl param set`): YAML if it parses,
+/// else the text itself as a string, as ROS 2's tools read it; then [`yaml_param`].
+pub fn parse_param_text(text: &str) -> Result<YamlParam, String> {
+    let yaml = serde_yaml_ng::from_str(text).unwrap_or_else(|_| Yaml::String(text.to_string()));
+    yaml_param(&yaml)
+}
+
+impl YamlParam {
+    /// Narrowed to the kinds the feed nodes' tables hold.
+    pub fn into_value(self) -> Result<Value, String> {
+        Ok(match self {
+            YamlParam::Bool(b) => Value::Bool(b),
+            YamlParam::Integer(i) => Value::Integer(i),
+            YamlParam::Double(d) => Value::Double(d),
+            YamlParam::String(s) => Value::string(s),
+            YamlParam::DoubleArray(v) => Value::DoubleArray(Cow::Owned(v)),
+            YamlParam::BoolArray(_) => return Err("arrays must hold numbers, found a list of booleans".into()),
+            YamlParam::StringArray(_) => return Err("arrays must hold numbers, found a list of strings".into()),
+        })
+    }
+}
+
+/// [`yaml_param`], then [`YamlParam::into_value`].
+pub fn yaml_to_value(y: &Yaml) -> Result<Value, String> {
+    yaml_param(y)?.into_value()
 }
 
 fn flatten(prefix: &str, y: &Yaml, out: &mut Vec<(String, Value)>) -> Result<(), String> {
@@ -97,7 +146,7 @@ pub fn load_params_file_for(
 type Entries = Vec<(String, Value)>;
 
 fn parse_sections(text: &str, node: &str, namespace: &str) -> Result<(Entries, Entries), String> {
-    let doc: Yaml = serde_yaml::from_str(text).map_err(|e| format!("not valid YAML: {e}"))?;
+    let doc: Yaml = serde_yaml_ng::from_str(text).map_err(|e| format!("not valid YAML: {e}"))?;
     let Yaml::Mapping(sections) = doc else {
         return Err("a params file is a mapping of node names to {ros__parameters: ...}".into());
     };

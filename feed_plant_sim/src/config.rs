@@ -2,7 +2,11 @@
 
 use std::borrow::Cow;
 
+use feed_model::{FeedModel, Metre};
+use feed_params::spec::{double, double_start_only};
 use feed_params::{ParamSet, ParamSpec, ParamTable, Range, Value};
+
+use crate::workpiece::Workpiece;
 
 /// How the node advances time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -29,21 +33,6 @@ impl PlantMode {
     }
 }
 
-/// The paper's identified speed loop, Eq. 5: Gv(s) = b0 / (s² + a1 s + a0), in mm/s per volt.
-pub const PAPER_B0_MM_PER_S3_V: f64 = 7021589.65;
-pub const PAPER_A1_PER_S: f64 = 67.3;
-pub const PAPER_A0_PER_S2: f64 = 35284.37;
-
-const fn double(
-    name: &'static str,
-    default: f64,
-    range: Range,
-    unit: &'static str,
-    description: &'static str,
-    runtime: bool,
-) -> ParamSpec {
-    ParamSpec { name, default: Value::Double(default), range, unit, description, runtime }
-}
 
 /// mode=realtime: the part of a period the plant waits for the answer to its sample before it
 /// steps with the previous command instead (a missed cycle). Outside the node feature, so the
@@ -63,20 +52,20 @@ pub static PARAMS: ParamTable = ParamTable {
             description: "realtime: step on the node's own monotonic clock at rate_hz; lockstep: one step per received command, publishing /clock",
             runtime: false,
         },
-        double("rate_hz", 1000.0, Range::DoubleAbove { min: 0.0, max: 100000.0 }, "Hz", "plant step rate; one step holds the command for 1/rate_hz (ZOH)", false),
-        double("model.gain", PAPER_B0_MM_PER_S3_V, Range::DoubleAbove { min: 0.0, max: 1e12 }, "mm/s^3/V", "b0 of Eq. 5, Gv(s) = b0/(s^2 + a1 s + a0), in the paper's mm (converted to m inside)", true),
-        double("model.a1", PAPER_A1_PER_S, Range::DoubleAbove { min: 0.0, max: 1e6 }, "1/s", "a1 of Eq. 5 (damping term); must be > 0 for a stable speed loop", true),
-        double("model.a0", PAPER_A0_PER_S2, Range::DoubleAbove { min: 0.0, max: 1e10 }, "1/s^2", "a0 of Eq. 5 (stiffness term); must be > 0 for a stable speed loop", true),
-        double("gain_scale", 1.0, Range::DoubleAbove { min: 0.0, max: 100.0 }, "", "multiplies the plant gain b0 (1 = as identified): a model-mismatch knob", true),
-        double("damping_scale", 1.0, Range::DoubleAbove { min: 0.0, max: 100.0 }, "", "multiplies a1 (1 = as identified): a model-mismatch knob", true),
-        double("friction.coulomb", 0.2, Range::Double { min: 0.0, max: 10.0 }, "V", "Coulomb friction of Eq. 3, input-referred (subtracted from the drive command against the motion)", true),
-        double("friction.stribeck", 0.1, Range::Double { min: 0.0, max: 10.0 }, "V", "extra static friction at rest (breakaway = coulomb + stribeck), decaying as exp(-(v/v_s)^2)", true),
-        double("friction.stribeck_velocity_m_s", 0.005, Range::DoubleAbove { min: 0.0, max: 10.0 }, "m/s", "Stribeck velocity v_s", true),
-        double("friction.viscous_v_per_m_s", 0.0, Range::Double { min: 0.0, max: 1e3 }, "V/(m/s)", "viscous friction beyond the identified damping, input-referred", true),
-        double("friction.stick_velocity_m_s", 1e-5, Range::DoubleAbove { min: 0.0, max: 1.0 }, "m/s", "Karnopp band: below this speed (or on a velocity reversal) the axis sticks unless the drive exceeds breakaway", true),
-        double("saturation_v", 10.0, Range::DoubleAbove { min: 0.0, max: 1000.0 }, "V", "drive command saturation: the applied voltage is clamped to +-saturation_v", true),
-        double("quantization", 1e-6, Range::Double { min: 0.0, max: 0.01 }, "m", "position measurement step (encoder resolution); 0 = off", true),
-        double("noise_stddev_m", 0.0, Range::Double { min: 0.0, max: 0.01 }, "m", "standard deviation of seeded Gaussian position-measurement noise (added before quantisation); 0 = off", true),
+        double_start_only("rate_hz", 1000.0, Range::DoubleAbove { min: 0.0, max: 100000.0 }, "Hz", "plant step rate; one step holds the command for 1/rate_hz (ZOH)"),
+        feed_model::params::GAIN,
+        feed_model::params::A1,
+        feed_model::params::A0,
+        double("gain_scale", 1.0, Range::DoubleAbove { min: 0.0, max: 100.0 }, "", "multiplies the plant gain b0 (1 = as identified): a model-mismatch knob"),
+        double("damping_scale", 1.0, Range::DoubleAbove { min: 0.0, max: 100.0 }, "", "multiplies a1 (1 = as identified): a model-mismatch knob"),
+        double("friction.coulomb", 0.2, Range::Double { min: 0.0, max: 10.0 }, "V", "Coulomb friction of Eq. 3, input-referred (subtracted from the drive command against the motion)"),
+        double("friction.stribeck", 0.1, Range::Double { min: 0.0, max: 10.0 }, "V", "extra static friction at rest (breakaway = coulomb + stribeck), decaying as exp(-(v/v_s)^2)"),
+        double("friction.stribeck_velocity_m_s", 0.005, Range::DoubleAbove { min: 0.0, max: 10.0 }, "m/s", "Stribeck velocity v_s"),
+        double("friction.viscous_v_per_m_s", 0.0, Range::Double { min: 0.0, max: 1e3 }, "V/(m/s)", "viscous friction beyond the identified damping, input-referred"),
+        double("friction.stick_velocity_m_s", 1e-5, Range::DoubleAbove { min: 0.0, max: 1.0 }, "m/s", "Karnopp band: below this speed (or on a velocity reversal) the axis sticks unless the drive exceeds breakaway"),
+        feed_model::params::COMMAND_LIMIT_V,
+        double("quantization", 1e-6, Range::Double { min: 0.0, max: 0.01 }, "m", "position measurement step (encoder resolution); 0 = off"),
+        double("noise_stddev_m", 0.0, Range::Double { min: 0.0, max: 0.01 }, "m", "standard deviation of seeded Gaussian position-measurement noise (added before quantisation); 0 = off"),
         ParamSpec {
             name: "noise_seed",
             default: Value::Integer(1),
@@ -85,10 +74,29 @@ pub static PARAMS: ParamTable = ParamTable {
             description: "seed of the measurement-noise generator: the same seed gives the same noise bits",
             runtime: false,
         },
-        double("stroke.min_m", -0.1, Range::Double { min: -10.0, max: 10.0 }, "m", "lower end stop (inelastic: position clamped, motion into the stop zeroed)", true),
-        double("stroke.max_m", 0.1, Range::Double { min: -10.0, max: 10.0 }, "m", "upper end stop (inelastic: position clamped, motion into the stop zeroed)", true),
-        double("initial_position_m", 0.0, Range::Double { min: -10.0, max: 10.0 }, "m", "position at start and after reset; strictly inside the stroke", false),
-        double("disturbance_v", 0.0, Range::Double { min: -100.0, max: 100.0 }, "V", "constant external disturbance (e.g. drilling thrust), input-referred: subtracted from the drive command; positive opposes positive motion", true),
+        double("stroke.min_m", -0.1, Range::Double { min: -10.0, max: 10.0 }, "m", "lower end stop (inelastic: position clamped, motion into the stop zeroed)"),
+        double("stroke.max_m", 0.1, Range::Double { min: -10.0, max: 10.0 }, "m", "upper end stop (inelastic: position clamped, motion into the stop zeroed)"),
+        double_start_only("initial_position_m", 0.0, Range::Double { min: -10.0, max: 10.0 }, "m", "position at start and after reset; strictly inside the stroke"),
+        double("disturbance_v", 0.0, Range::Double { min: -100.0, max: 100.0 }, "V", "constant external disturbance (e.g. drilling thrust), input-referred: subtracted from the drive command; positive opposes positive motion"),
+        double("workpiece.surface_m", 0.02, Range::Double { min: -10.0, max: 10.0 }, "m", "where the workpiece's near surface is along the axis (positive = into the work)"),
+        double("workpiece.thickness_m", 0.0, Range::Double { min: 0.0, max: 10.0 }, "m", "workpiece thickness: a feed past surface + thickness breaks through; 0 = no workpiece (no thrust anywhere)"),
+        double("drilling.thrust_v", 1.5, Range::Double { min: 0.0, max: 100.0 }, "V", "input-referred thrust at drilling.nominal_feed_m_s with the point fully engaged"),
+        double("drilling.nominal_feed_m_s", 0.002, Range::DoubleAbove { min: 0.0, max: 10.0 }, "m/s", "feed rate at which the thrust is drilling.thrust_v"),
+        double("drilling.feed_exponent", 0.8, Range::Double { min: 0.0, max: 3.0 }, "", "n of thrust ∝ feed^n (Shaw and Oxford's drilling thrust relation: 0.8)"),
+        double("drilling.point_length_m", 0.0015, Range::DoubleAbove { min: 0.0, max: 0.1 }, "m", "axial length of the drill point: the thrust rises over it on entry and falls over it at breakthrough (a 118° point on a 5 mm drill: 1.5 mm)"),
+        double("drilling.variation", 0.0, Range::Double { min: 0.0, max: 1.0 }, "", "hard spots: relative thrust variation along the depth, seeded, piecewise linear (0 = uniform material)"),
+        double("drilling.variation_length_m", 0.001, Range::DoubleAbove { min: 0.0, max: 1.0 }, "m", "hard spots: spacing of the variation's knots along the depth"),
+        double("drilling.spindle_speed_rpm", 600.0, Range::DoubleAbove { min: 0.0, max: 1e6 }, "rpm", "spindle speed: the thrust follows the feed per revolution, the feed rate averaged over one revolution (600 rpm and 2 mm/s: 0.2 mm/rev, a titanium feed; at 3000 rpm the faster thrust–feed coupling makes the axis chatter, see the README)"),
+        ParamSpec {
+            name: "drilling.variation_seed",
+            default: Value::Integer(1),
+            // 32 bits are plenty of materials, and keep range + 1 representable for clients.
+            range: Range::Integer { min: 0, max: u32::MAX as i64 },
+            unit: "",
+            description: "hard spots: seed of the variation (the same seed gives the same material)",
+            runtime: true,
+        },
+        double("command_delay_s", 0.0, Range::Double { min: 0.0, max: 1.0 }, "s", "each command takes effect this long after its sample (the previous one holds until then), as a real drive applies it after transport and compute delay; below one period; 0 = at the sample. feed_sim and lockstep; the realtime node applies each command from its measured arrival instead"),
         ParamSpec {
             name: "substeps",
             default: Value::Integer(10),
@@ -97,10 +105,10 @@ pub static PARAMS: ParamTable = ParamTable {
             description: "internal sub-steps per period for the friction and end-stop nonlinearities (the linear part is exact at any count)",
             runtime: true,
         },
-        double("command_timeout_s", 0.05, Range::Double { min: 0.0, max: 60.0 }, "s", "the node applies 0 V when no command arrived for this long; 0 = never time out", true),
-        double("duration_s", 0.0, Range::Double { min: 0.0, max: 1e9 }, "s", "the node stops cleanly after this much plant time (either mode); 0 = run until stopped", false),
-        double("lockstep_resend_s", 0.5, Range::DoubleAbove { min: 0.0, max: 60.0 }, "s", "lockstep: re-publish the current sample when its command has not come within this long", true),
-        double("spin_s", 0.0, Range::Double { min: 0.0, max: 0.01 }, "s", "realtime: busy-wait this long before each deadline instead of sleeping (less wake-up jitter, costs CPU); 0 = sleep only", false),
+        double("command_timeout_s", 0.05, Range::Double { min: 0.0, max: 60.0 }, "s", "the node applies 0 V when no command arrived for this long; 0 = never time out"),
+        double_start_only("duration_s", 0.0, Range::Double { min: 0.0, max: 1e9 }, "s", "the node stops cleanly after this much plant time (either mode); 0 = run until stopped"),
+        double("lockstep_resend_s", 0.5, Range::DoubleAbove { min: 0.0, max: 60.0 }, "s", "lockstep: re-publish the current sample when its command has not come within this long"),
+        double_start_only("spin_s", 0.0, Range::Double { min: 0.0, max: 0.01 }, "s", "realtime: busy-wait this long before each deadline instead of sleeping (less wake-up jitter, costs CPU); 0 = sleep only"),
         ParamSpec {
             name: "stats_file",
             default: Value::String(Cow::Borrowed("")),
@@ -130,17 +138,14 @@ impl ConfigError {
     }
 }
 
-/// The plant's configuration in SI units (the model coefficients in the paper's units, as the table
-/// says). Build it with [`PlantConfig::from_params`]; a hand-built one is checked again by
+/// The plant's configuration in SI units. Build it with [`PlantConfig::from_params`]; a hand-built one is checked again by
 /// [`PlantConfig::validate`] in `Plant::new` and `Plant::reconfigure`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlantConfig {
     pub mode: PlantMode,
     pub rate_hz: f64,
-    /// b0 of Eq. 5 in the paper's units (mm/s³ per V).
-    pub model_gain_mm_per_s3_v: f64,
-    pub model_a1_per_s: f64,
-    pub model_a0_per_s2: f64,
+    /// The identified plant (Eq. 4/5) and the drive's command limit, before the mismatch knobs.
+    pub model: FeedModel<Metre>,
     pub gain_scale: f64,
     pub damping_scale: f64,
     pub friction_coulomb_v: f64,
@@ -148,7 +153,6 @@ pub struct PlantConfig {
     pub friction_stribeck_velocity_m_s: f64,
     pub friction_viscous_v_per_m_s: f64,
     pub friction_stick_velocity_m_s: f64,
-    pub saturation_v: f64,
     pub quantization_m: f64,
     pub noise_stddev_m: f64,
     pub noise_seed: u64,
@@ -158,6 +162,10 @@ pub struct PlantConfig {
     pub disturbance_v: f64,
     pub substeps: u32,
     pub command_timeout_s: f64,
+    /// Each command acts this long after its sample [s], 0 ≤ δ < period.
+    pub command_delay_s: f64,
+    /// The workpiece and its drilling thrust (absent when its thickness is 0).
+    pub workpiece: Workpiece,
 }
 
 impl Default for PlantConfig {
@@ -180,9 +188,7 @@ impl PlantConfig {
         let config = PlantConfig {
             mode,
             rate_hz: p.f64("rate_hz"),
-            model_gain_mm_per_s3_v: p.f64("model.gain"),
-            model_a1_per_s: p.f64("model.a1"),
-            model_a0_per_s2: p.f64("model.a0"),
+            model: FeedModel::from_params(p).map_err(|e| ConfigError::Invalid { name: e.name, reason: e.reason })?,
             gain_scale: p.f64("gain_scale"),
             damping_scale: p.f64("damping_scale"),
             friction_coulomb_v: p.f64("friction.coulomb"),
@@ -190,7 +196,6 @@ impl PlantConfig {
             friction_stribeck_velocity_m_s: p.f64("friction.stribeck_velocity_m_s"),
             friction_viscous_v_per_m_s: p.f64("friction.viscous_v_per_m_s"),
             friction_stick_velocity_m_s: p.f64("friction.stick_velocity_m_s"),
-            saturation_v: p.f64("saturation_v"),
             quantization_m: p.f64("quantization"),
             noise_stddev_m: p.f64("noise_stddev_m"),
             noise_seed: integer_param(p, "noise_seed")?,
@@ -203,6 +208,19 @@ impl PlantConfig {
                 reason: format!("substeps = {} does not fit a 32-bit count", p.i64("substeps")),
             })?,
             command_timeout_s: p.f64("command_timeout_s"),
+            command_delay_s: p.f64("command_delay_s"),
+            workpiece: Workpiece {
+                surface_m: p.f64("workpiece.surface_m"),
+                thickness_m: p.f64("workpiece.thickness_m"),
+                thrust_v: p.f64("drilling.thrust_v"),
+                nominal_feed_m_s: p.f64("drilling.nominal_feed_m_s"),
+                feed_exponent: p.f64("drilling.feed_exponent"),
+                point_length_m: p.f64("drilling.point_length_m"),
+                variation: p.f64("drilling.variation"),
+                variation_length_m: p.f64("drilling.variation_length_m"),
+                variation_seed: integer_param(p, "drilling.variation_seed")?,
+                revolution_s: 60.0 / p.f64("drilling.spindle_speed_rpm"),
+            },
         };
         config.validate()?;
         Ok(config)
@@ -211,11 +229,19 @@ impl PlantConfig {
     /// Checks every field against its row of [`PARAMS`] (same reasons as a rejected `ros2 param set`)
     /// and the rules between parameters.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let doubles: [(&'static str, f64); 20] = [
+        self.model.validate().map_err(|e| ConfigError::Invalid { name: e.name, reason: e.reason })?;
+        let w = &self.workpiece;
+        let doubles: [(&'static str, f64); 26] = [
+            ("drilling.spindle_speed_rpm", 60.0 / w.revolution_s),
+            ("workpiece.surface_m", w.surface_m),
+            ("workpiece.thickness_m", w.thickness_m),
+            ("drilling.thrust_v", w.thrust_v),
+            ("drilling.nominal_feed_m_s", w.nominal_feed_m_s),
+            ("drilling.feed_exponent", w.feed_exponent),
+            ("drilling.point_length_m", w.point_length_m),
+            ("drilling.variation", w.variation),
+            ("drilling.variation_length_m", w.variation_length_m),
             ("rate_hz", self.rate_hz),
-            ("model.gain", self.model_gain_mm_per_s3_v),
-            ("model.a1", self.model_a1_per_s),
-            ("model.a0", self.model_a0_per_s2),
             ("gain_scale", self.gain_scale),
             ("damping_scale", self.damping_scale),
             ("friction.coulomb", self.friction_coulomb_v),
@@ -223,7 +249,6 @@ impl PlantConfig {
             ("friction.stribeck_velocity_m_s", self.friction_stribeck_velocity_m_s),
             ("friction.viscous_v_per_m_s", self.friction_viscous_v_per_m_s),
             ("friction.stick_velocity_m_s", self.friction_stick_velocity_m_s),
-            ("saturation_v", self.saturation_v),
             ("quantization", self.quantization_m),
             ("noise_stddev_m", self.noise_stddev_m),
             ("stroke.min_m", self.stroke_min_m),
@@ -231,6 +256,7 @@ impl PlantConfig {
             ("initial_position_m", self.initial_position_m),
             ("disturbance_v", self.disturbance_v),
             ("command_timeout_s", self.command_timeout_s),
+            ("command_delay_s", self.command_delay_s),
             ("substeps", self.substeps as f64),
         ];
         for (name, value) in doubles {
@@ -241,10 +267,27 @@ impl PlantConfig {
             };
             spec.check(&candidate).map_err(|reason| ConfigError::Invalid { name, reason })?;
         }
+        if self.workpiece.variation_seed > u32::MAX as u64 {
+            return Err(ConfigError::Invalid {
+                name: "drilling.variation_seed",
+                reason: format!("drilling.variation_seed = {} is out of range: allowed [0, {}]", self.workpiece.variation_seed, u32::MAX),
+            });
+        }
         if self.noise_seed > i64::MAX as u64 {
             return Err(ConfigError::Invalid {
                 name: "noise_seed",
                 reason: format!("noise_seed = {} is out of range: allowed [0, {}]", self.noise_seed, i64::MAX),
+            });
+        }
+        if !(self.command_delay_s < self.period_s()) {
+            return Err(ConfigError::Invalid {
+                name: "command_delay_s",
+                reason: format!(
+                    "command_delay_s = {} s must be below one period ({} s at rate_hz = {})",
+                    self.command_delay_s,
+                    self.period_s(),
+                    self.rate_hz
+                ),
             });
         }
         if self.stroke_min_m >= self.stroke_max_m {
@@ -273,14 +316,14 @@ impl PlantConfig {
         1.0 / self.rate_hz
     }
 
-    /// The speed-loop numerator in SI: b0 · gain_scale, converted from mm to m.
+    /// The speed-loop numerator b0 · gain_scale [m/(V·s³)].
     pub fn effective_b0_m_per_s3_v(&self) -> f64 {
-        self.model_gain_mm_per_s3_v * self.gain_scale * MM_TO_M
+        self.model.gain * self.gain_scale
     }
 
-    /// a1 · damping_scale.
+    /// a1 · damping_scale [1/s].
     pub fn effective_a1_per_s(&self) -> f64 {
-        self.model_a1_per_s * self.damping_scale
+        self.model.a1 * self.damping_scale
     }
 
     /// Whether Coulomb or Stribeck friction is on. Otherwise the plant is linear (viscous friction is
@@ -289,8 +332,6 @@ impl PlantConfig {
         self.friction_coulomb_v > 0.0 || self.friction_stribeck_v > 0.0
     }
 }
-
-const MM_TO_M: f64 = 1e-3;
 
 fn spec(name: &str) -> &'static ParamSpec {
     match PARAMS.spec(name) {

@@ -46,8 +46,9 @@ mod tests {
         result
     }
 
-    fn plant_a(a1: f64, a0: f64) -> SMatrix<f64, 3, 3> {
-        SMatrix::<f64, 3, 3>::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -a0, -a1)
+    /// The identified plant's A (SI; A does not depend on the length unit).
+    fn plant_a() -> SMatrix<f64, 3, 3> {
+        feed_model::FeedModel::PAPER_SI.state_space().a
     }
 
     #[test]
@@ -64,7 +65,7 @@ mod tests {
     fn expm_matches_subdivided_taylor_series_on_the_feed_plant() {
         for h in [1e-4, 1e-3, 5e-3] {
             let mut augmented = SMatrix::<f64, 4, 4>::zeros();
-            augmented.fixed_view_mut::<3, 3>(0, 0).copy_from(&(plant_a(67.3, 35284.37) * h));
+            augmented.fixed_view_mut::<3, 3>(0, 0).copy_from(&(plant_a() * h));
             augmented[(2, 3)] = h;
             let pade = expm(&augmented).unwrap();
             let taylor = expm_taylor_subdivided(&augmented, 256);
@@ -87,7 +88,7 @@ mod tests {
 
     #[test]
     fn bad_sample_times_are_refused() {
-        let a = plant_a(67.3, 35284.37);
+        let a = plant_a();
         let b = SVector::<f64, 3>::new(0.0, 0.0, 1.0);
         for h in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
             assert!(matches!(zoh_discretize(&a, &b, h), Err(LtiError::BadSampleTime { .. })));

@@ -1,15 +1,17 @@
 //! The feed axis plant of the paper, as a simulator: the identified speed loop of Eq. 5,
 //! Gv(s) = b0/(s² + a1 s + a0) volts → velocity, integrated to position, with Eq. 3's friction
 //! (Coulomb + Stribeck, Karnopp stick), an external disturbance, command saturation, stroke end stops,
+//! a workpiece whose drilling thrust loads the axis while it feeds into it ([`workpiece`]),
 //! and a position sensor with quantisation and seeded Gaussian noise.
 //!
-//! SI at the boundary: metres, volts, seconds. The model coefficients are given in the paper's units
-//! (mm/s per V) and converted inside.
+//! SI throughout: metres, volts, seconds; the model is [`feed_model`]'s, in metres.
 //!
 //! The state is [x, v, a] (position, velocity, acceleration):
 //! ẋ = v, v̇ = a, ȧ = −a0 v − a1 a + b0 u, with u the net input-referred voltage
 //! u = sat(command) − disturbance − friction. The linear part is discretised exactly (ZOH, matrix
 //! exponential); the nonlinear part is held constant over `substeps` sub-steps per period.
+//! With `command_delay_s = δ` each command acts from `δ` after its sample, the previous one
+//! holding until then (both segments are exact for the linear part and sub-stepped with friction).
 //!
 //! ```
 //! use feed_plant_sim::{Plant, PlantConfig};
@@ -24,16 +26,18 @@ mod config;
 pub mod discretize;
 pub mod friction;
 pub mod noise;
+pub mod workpiece;
 /// The feed_plant_sim ROS 2 node (feature `node`, on by default).
 #[cfg(feature = "node")]
 pub mod node;
 
-pub use config::{ConfigError, PlantConfig, PlantMode, ANSWER_WAIT_FRACTION, PARAMS, PAPER_A0_PER_S2, PAPER_A1_PER_S, PAPER_B0_MM_PER_S3_V};
+pub use config::{ConfigError, PlantConfig, PlantMode, ANSWER_WAIT_FRACTION, PARAMS};
 
 use discretize::{zoh_discretize, LtiError};
 use friction::{Friction, FrictionPhase};
 use nalgebra::{SMatrix, SVector};
 use noise::GaussianNoise;
+use workpiece::Cut;
 
 type Matrix3 = SMatrix<f64, 3, 3>;
 type Vector3 = SVector<f64, 3>;
@@ -58,6 +62,8 @@ pub struct PlantState {
     pub friction_v: f64,
     /// Total input-referred disturbance (parameter + external input) over the last period.
     pub disturbance_v: f64,
+    /// The workpiece's drilling thrust over the last period (mean over its sub-steps) [V].
+    pub thrust_v: f64,
     /// Held by static friction at the end of the last period.
     pub stuck: bool,
     /// Resting against an end stop at the end of the last period.
@@ -74,6 +80,8 @@ pub enum PlantError {
 /// The ZOH-discretised linear part for one hold length.
 #[derive(Clone, Copy, Debug)]
 struct DiscreteModel {
+    /// The hold length it was made for [s].
+    length_s: f64,
     ad: Matrix3,
     /// Response to 1 V held (b0 already applied).
     bd: Vector3,
@@ -86,14 +94,37 @@ impl DiscreteModel {
 }
 
 /// The feed-axis plant. Build with [`Plant::new`]; advance with [`Plant::step`].
+/// The discretisations one period needs: the whole period (linear, no delay), and per segment
+/// (the delay δ under the previous command, the rest under the new one) the segment and its
+/// friction sub-step, with the sub-step counts.
+#[derive(Clone, Copy, Debug)]
+struct Models {
+    period: DiscreteModel,
+    segments: [Segment; 2],
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Segment {
+    whole: DiscreteModel,
+    substep: DiscreteModel,
+    substeps: u32,
+    /// A zero-length segment (no delay) is skipped.
+    empty: bool,
+}
+
 #[derive(Clone, Debug)]
 pub struct Plant {
     config: PlantConfig,
-    period: DiscreteModel,
-    substep: DiscreteModel,
+    models: Models,
+    /// The command that holds at the start of the next period, until `command_delay_s` [V].
+    held_command_v: f64,
     friction: Friction,
-    /// Coulomb/Stribeck friction is on; otherwise the plant is linear and steps a whole period exactly.
+    /// Coulomb/Stribeck friction is on or a workpiece is there; otherwise the plant is linear and
+    /// steps a whole period exactly.
     nonlinear_friction: bool,
+    /// Thrust summed over the sub-steps of the present period [V].
+    thrust_sum_v: f64,
+    cut: Cut,
     state: Vector3,
     last: PlantState,
     measured_position_m: f64,
@@ -108,7 +139,7 @@ pub struct Plant {
 fn continuous_model(config: &PlantConfig) -> (Matrix3, f64) {
     let b0 = config.effective_b0_m_per_s3_v();
     // Viscous friction is linear in v, so it is exact inside the matrix: b0·(u − c v) adds b0·c to a0.
-    let a0 = config.model_a0_per_s2 + b0 * config.friction_viscous_v_per_m_s;
+    let a0 = config.model.a0 + b0 * config.friction_viscous_v_per_m_s;
     let a1 = config.effective_a1_per_s();
     #[rustfmt::skip]
     let a = Matrix3::new(
@@ -123,19 +154,37 @@ fn discretize(a: &Matrix3, b0: f64, h_s: f64) -> Result<DiscreteModel, LtiError>
     // Discretise with a unit input column and scale afterwards: keeps the augmented matrix's norm
     // near that of A·h, so the small position entries keep their relative accuracy.
     let (ad, bd_unit) = zoh_discretize(a, &Vector3::new(0.0, 0.0, 1.0), h_s)?;
-    Ok(DiscreteModel { ad, bd: bd_unit * b0 })
+    Ok(DiscreteModel { length_s: h_s, ad, bd: bd_unit * b0 })
 }
 
-fn models(config: &PlantConfig) -> Result<(DiscreteModel, DiscreteModel), ConfigError> {
+fn models(config: &PlantConfig) -> Result<Models, ConfigError> {
+    models_for_delay(config, config.command_delay_s)
+}
+
+/// The discretisations of one period for a command acting `delay` after the sample.
+fn models_for_delay(config: &PlantConfig, delay: f64) -> Result<Models, ConfigError> {
     let (a, b0) = continuous_model(config);
     let period_s = config.period_s();
     let to_error = |e: LtiError| ConfigError::Invalid {
-        name: "model.gain",
+        name: feed_model::params::GAIN.name,
         reason: format!("the model cannot be discretised at rate_hz = {}: {e}", config.rate_hz),
     };
     let period = discretize(&a, b0, period_s).map_err(to_error)?;
-    let substep = discretize(&a, b0, period_s / config.substeps as f64).map_err(to_error)?;
-    Ok((period, substep))
+    let mut segments = [Segment { whole: period, substep: period, substeps: 1, empty: true }; 2];
+    for (i, length) in [delay, period_s - delay].into_iter().enumerate() {
+        if length <= 0.0 {
+            continue;
+        }
+        // The segment's share of the configured sub-steps, at least one.
+        let n = ((config.substeps as f64 * length / period_s).ceil() as u32).max(1);
+        segments[i] = Segment {
+            whole: discretize(&a, b0, length).map_err(to_error)?,
+            substep: discretize(&a, b0, length / n as f64).map_err(to_error)?,
+            substeps: n,
+            empty: false,
+        };
+    }
+    Ok(Models { period, segments })
 }
 
 fn friction_of(config: &PlantConfig) -> Friction {
@@ -160,13 +209,15 @@ impl Plant {
     /// A plant at rest at `initial_position_m`, time 0.
     pub fn new(config: &PlantConfig) -> Result<Plant, ConfigError> {
         config.validate()?;
-        let (period, substep) = models(config)?;
+        let models = models(config)?;
         let mut plant = Plant {
             config: config.clone(),
-            period,
-            substep,
+            models,
+            held_command_v: 0.0,
             friction: friction_of(config),
-            nonlinear_friction: config.has_nonlinear_friction(),
+            nonlinear_friction: config.has_nonlinear_friction() || config.workpiece.present(),
+            thrust_sum_v: 0.0,
+            cut: Cut::new(&config.workpiece),
             state: Vector3::zeros(),
             last: rest_state(0.0, 0.0, false),
             measured_position_m: 0.0,
@@ -188,6 +239,8 @@ impl Plant {
         self.steps_since_base = 0;
         self.nan_commands = 0;
         self.external_disturbance_v = 0.0;
+        self.held_command_v = 0.0;
+        self.cut = Cut::new(&self.config.workpiece);
         self.noise = GaussianNoise::new(self.config.noise_seed);
         // With friction on, an axis at rest is held unless the disturbance alone breaks it away.
         let disturbance_v = self.total_disturbance_v();
@@ -201,16 +254,20 @@ impl Plant {
     /// matters at the next reset.
     pub fn reconfigure(&mut self, config: &PlantConfig) -> Result<(), ConfigError> {
         config.validate()?;
-        let (period, substep) = models(config)?;
+        let models = models(config)?;
         if config.noise_seed != self.config.noise_seed {
             self.noise = GaussianNoise::new(config.noise_seed);
         }
         self.time_base_s = self.last.time_s;
         self.steps_since_base = 0;
-        self.period = period;
-        self.substep = substep;
+        self.models = models;
         self.friction = friction_of(config);
-        self.nonlinear_friction = config.has_nonlinear_friction();
+        self.nonlinear_friction = config.has_nonlinear_friction() || config.workpiece.present();
+        // Another workpiece (or the same moved) is a fresh one.
+        let w = (&config.workpiece, &self.config.workpiece);
+        if (w.0.surface_m, w.0.thickness_m) != (w.1.surface_m, w.1.thickness_m) {
+            self.cut = Cut::new(&config.workpiece);
+        }
         self.config = config.clone();
         Ok(())
     }
@@ -218,20 +275,66 @@ impl Plant {
     /// Advances one period (1/rate_hz) with the command held. A NaN command is taken as 0 V and
     /// counted ([`Plant::nan_commands`]); ±∞ saturates.
     pub fn step(&mut self, command_v: f64) -> PlantState {
+        let models = self.models;
+        self.step_with(command_v, &models)
+    }
+
+    /// As [`Plant::step`], but this command acts from `delay_s` after the sample (the previous one
+    /// holds until then) whatever `command_delay_s` says: for a delay known only per step, as the
+    /// real-time node knows a command's arrival. `delay_s` is clamped to [0, period); the period's
+    /// discretisations are made for it (a few matrix exponentials, no allocation).
+    pub fn step_with_delay(&mut self, command_v: f64, delay_s: f64) -> PlantState {
+        let delay = if delay_s.is_finite() { delay_s.clamp(0.0, self.config.period_s() * (1.0 - 1e-9)) } else { 0.0 };
+        if delay == self.config.command_delay_s {
+            return self.step(command_v);
+        }
+        match models_for_delay(&self.config, delay) {
+            Ok(models) => self.step_with(command_v, &models),
+            // The configured model discretised at validation; only a pathological delay lands here.
+            Err(_) => self.step(command_v),
+        }
+    }
+
+    fn step_with(&mut self, command_v: f64, models: &Models) -> PlantState {
         let command_v = if command_v.is_nan() {
             self.nan_commands += 1;
             0.0
         } else {
             command_v
         };
-        let applied_v = command_v.clamp(-self.config.saturation_v, self.config.saturation_v);
+        let limit_v = self.config.model.command_limit_v;
+        let applied_v = command_v.clamp(-limit_v, limit_v);
         let disturbance_v = self.total_disturbance_v();
         let net_drive_v = applied_v - disturbance_v;
+        let delayed = !models.segments[0].empty;
+        // The previous command holds for the delay, then this one for the rest of the period.
+        let drives = [self.held_command_v - disturbance_v, net_drive_v];
+        self.held_command_v = applied_v;
 
+        self.thrust_sum_v = 0.0;
         let (friction_v, stuck) = if self.nonlinear_friction {
-            self.advance_with_friction(net_drive_v)
+            let mut sum_v = 0.0;
+            let mut count = 0;
+            let mut stuck = false;
+            for (segment, drive) in models.segments.into_iter().zip(drives) {
+                if segment.empty {
+                    continue;
+                }
+                let (f, s) = self.advance_with_friction(drive, &segment);
+                sum_v += f * segment.substeps as f64;
+                count += segment.substeps;
+                stuck = s;
+            }
+            self.thrust_sum_v /= count.max(1) as f64;
+            (sum_v / count.max(1) as f64, stuck)
+        } else if delayed {
+            for (segment, drive) in models.segments.into_iter().zip(drives) {
+                self.state = segment.whole.advance(&self.state, drive);
+                self.apply_end_stops();
+            }
+            (self.viscous_friction_v(), false)
         } else {
-            self.state = self.period.advance(&self.state, net_drive_v);
+            self.state = models.period.advance(&self.state, net_drive_v);
             self.apply_end_stops();
             (self.viscous_friction_v(), false)
         };
@@ -245,6 +348,7 @@ impl Plant {
             applied_voltage_v: applied_v,
             friction_v,
             disturbance_v,
+            thrust_v: self.thrust_sum_v,
             stuck,
             at_end_stop: self.at_end_stop(),
         };
@@ -254,27 +358,36 @@ impl Plant {
 
     /// Sub-steps the period with friction held over each sub-step. Returns the mean friction and
     /// whether the axis ends the period stuck.
-    fn advance_with_friction(&mut self, net_drive_v: f64) -> (f64, bool) {
+    fn advance_with_friction(&mut self, net_drive_v: f64, segment: &Segment) -> (f64, bool) {
         let mut friction_sum_v = 0.0;
         let mut stuck = false;
-        for _ in 0..self.config.substeps {
-            let (friction_v, stuck_now) = self.friction_substep(net_drive_v);
+        for _ in 0..segment.substeps {
+            let (friction_v, stuck_now) = self.friction_substep(net_drive_v, &segment.substep);
             self.apply_end_stops();
+            if self.config.workpiece.present() {
+                self.cut.step(self.state[POSITION], segment.substep.length_s, self.config.workpiece.revolution_s);
+            }
             friction_sum_v += friction_v + self.viscous_friction_v();
             stuck = stuck_now;
         }
-        (friction_sum_v / self.config.substeps as f64, stuck)
+        (friction_sum_v / segment.substeps as f64, stuck)
     }
 
-    fn friction_substep(&mut self, net_drive_v: f64) -> (f64, bool) {
+    fn friction_substep(&mut self, net_drive_v: f64, substep: &DiscreteModel) -> (f64, bool) {
         let velocity_before = self.state[VELOCITY];
+        // The thrust acts like the disturbance, held over the sub-step from its start state.
+        let w = self.config.workpiece;
+        let x_before = self.state[POSITION];
+        let thrust_v = if w.present() && self.cut.on_bottom(x_before) { w.thrust_v(x_before, self.cut.mean_feed_m_s) } else { 0.0 };
+        self.thrust_sum_v += thrust_v;
+        let net_drive_v = net_drive_v - thrust_v;
         match self.friction.phase(velocity_before, net_drive_v) {
             FrictionPhase::Stuck { friction_v } => {
                 self.hold_at_rest();
                 (friction_v, true)
             }
             FrictionPhase::Slipping { friction_v } => {
-                self.state = self.substep.advance(&self.state, net_drive_v - friction_v);
+                self.state = substep.advance(&self.state, net_drive_v - friction_v);
                 // The velocity reversed inside the sub-step: it passed through rest, where static
                 // friction holds the axis unless the drive exceeds breakaway. Without this check a
                 // reversal that jumps over the rest band would flip the friction sign back and forth.
@@ -378,6 +491,7 @@ fn rest_state(position_m: f64, disturbance_v: f64, stuck: bool) -> PlantState {
         applied_voltage_v: 0.0,
         friction_v: 0.0,
         disturbance_v,
+        thrust_v: 0.0,
         stuck,
         at_end_stop: false,
     }

@@ -18,8 +18,8 @@ fn the_table_has_the_interface_names_and_defaults() {
     assert_eq!(p.f64("gain_scale"), 1.0);
     assert_eq!(p.f64("quantization"), 1e-6);
     for name in [
-        "model.gain", "model.a1", "model.a0", "damping_scale", "friction.stribeck_velocity_m_s",
-        "friction.viscous_v_per_m_s", "saturation_v", "noise_stddev_m", "stroke.min_m", "stroke.max_m",
+        "model.gain_m_per_v_s3", "model.a1", "model.a0", "damping_scale", "friction.stribeck_velocity_m_s",
+        "friction.viscous_v_per_m_s", "command_limit_v", "noise_stddev_m", "stroke.min_m", "stroke.max_m",
         "initial_position_m", "disturbance_v", "command_timeout_s",
     ] {
         assert_eq!(PARAMS.spec(name).unwrap().param_type(), ParamType::Double, "{name}");
@@ -88,10 +88,11 @@ fn inconsistent_sets_are_refused_by_from_params_with_reasons() {
 
 #[test]
 fn hand_built_invalid_configs_are_refused_by_new_and_reconfigure() {
-    let bad = PlantConfig { saturation_v: -1.0, ..PlantConfig::default() };
+    let mut bad = PlantConfig::default();
+    bad.model.command_limit_v = -1.0;
     let err = Plant::new(&bad).unwrap_err();
-    assert!(matches!(&err, ConfigError::Invalid { name: "saturation_v", .. }), "{err}");
-    assert!(err.to_string().contains("saturation_v"));
+    assert!(matches!(&err, ConfigError::Invalid { name: "command_limit_v", .. }), "{err}");
+    assert!(err.to_string().contains("command_limit_v"));
 
     let mut plant = Plant::new(&PlantConfig::default()).unwrap();
     for _ in 0..50 {

@@ -36,7 +36,7 @@ fn above_breakaway_the_axis_moves_at_the_speed_friction_leaves() {
     }
     let s = plant.state();
     // Steady sliding at v ≫ v_s: only Coulomb remains, v = K (u − Fc) with K = b0/a0 ≈ 0.199 m/s/V.
-    let k = 7021.58965 / 35284.37;
+    let k = feed_model::FeedModel::PAPER_SI.dc_speed_gain();
     assert!((s.velocity_m_s - k * (0.5 - 0.2)).abs() < 2e-5, "{}", s.velocity_m_s);
     assert!((s.friction_v - 0.2).abs() < 1e-3);
 }

@@ -4,9 +4,12 @@ mod common;
 
 use common::{analytic_step_position, analytic_step_velocity, config_with, linear_config};
 use feed_params::Value;
-use feed_plant_sim::{Plant, PAPER_A0_PER_S2, PAPER_A1_PER_S, PAPER_B0_MM_PER_S3_V};
+use feed_model::FeedModel;
+use feed_plant_sim::Plant;
 
-const B0_M: f64 = PAPER_B0_MM_PER_S3_V * 1e-3;
+const B0_M: f64 = FeedModel::PAPER_SI.gain;
+const PAPER_A1_PER_S: f64 = FeedModel::PAPER_SI.a1;
+const PAPER_A0_PER_S2: f64 = FeedModel::PAPER_SI.a0;
 
 #[test]
 fn step_response_matches_the_analytic_solution_at_every_sample() {

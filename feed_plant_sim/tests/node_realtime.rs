@@ -38,7 +38,8 @@ async fn realtime_publishes_at_rate_hz_and_closes_the_loop() {
                     arrivals.push(Instant::now());
                     stamps.push(js.header.stamp.to_nanos());
                     last_y = js.position[0];
-                    peer.send(js.header.stamp, 400.0 * (0.004 - last_y));
+                    // Saturated as every controller on the interface must (the plant refuses |u| > 10 V).
+                    peer.send(js.header.stamp, (400.0 * (0.004 - last_y)).clamp(-10.0, 10.0));
                 }
                 _ if !arrivals.is_empty() => break, // silence after samples: the run is over
                 _ => {}

@@ -69,13 +69,13 @@ fn noise_has_the_configured_standard_deviation_and_reset_replays_it() {
 }
 
 #[test]
-fn commands_saturate_at_saturation_v() {
+fn commands_saturate_at_command_limit_v() {
     let mut plant = Plant::new(&linear_config()).unwrap();
     assert_eq!(plant.step(100.0).applied_voltage_v, 10.0);
     assert_eq!(plant.step(-3.0).applied_voltage_v, -3.0);
     assert_eq!(plant.step(f64::NEG_INFINITY).applied_voltage_v, -10.0);
     let mut config = linear_config();
-    config.saturation_v = 2.5;
+    config.model.command_limit_v = 2.5;
     let mut a = Plant::new(&config).unwrap();
     let mut b = Plant::new(&config).unwrap();
     for _ in 0..50 {

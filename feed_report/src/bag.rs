@@ -12,11 +12,10 @@ use feed_bag::{BagMessage, BagReader};
 use feed_msgs::from_cdr;
 use feed_msgs::msg::{ControllerState, DriveCommand};
 use feed_msgs::sensor_msgs::JointState;
+use feed_msgs::topics::{COMMAND, CONTROLLER_STATE, JOINT_STATES};
 
 use crate::error::ReportError;
 use crate::series::{Sample, Series, MAX_THETA};
-
-const STATE_SUFFIX: &str = "feed/controller_state";
 
 /// What was read from a bag, besides the series.
 #[derive(Clone, Debug)]
@@ -43,9 +42,9 @@ pub fn series_from_bag(path: &Path, namespace: Option<&str>, command_limit_v: f6
     let reader = BagReader::open(path).map_err(|e| bag_error(&e))?;
     let topic_names: Vec<&str> = reader.topics().iter().map(|t| t.name.as_str()).collect();
     let state_topic = choose_state_topic(path, &topic_names, namespace)?;
-    let prefix = &state_topic[..state_topic.len() - "controller_state".len()];
-    let joint_topic = format!("{prefix}joint_states");
-    let command_topic = format!("{prefix}command");
+    let ns = CONTROLLER_STATE.namespace_in(&state_topic).expect("chosen among the controller_state topics");
+    let joint_topic = JOINT_STATES.in_namespace(ns);
+    let command_topic = COMMAND.in_namespace(ns);
 
     let mut states: Vec<ControllerState> = Vec::new();
     let mut joint_log_ns: HashMap<i64, u64> = HashMap::new();
@@ -75,8 +74,8 @@ fn choose_state_topic(path: &Path, topics: &[&str], namespace: Option<&str>) -> 
     let candidates: Vec<&str> = topics
         .iter()
         .copied()
-        .filter(|t| t.ends_with(STATE_SUFFIX))
-        .filter(|t| namespace.is_none_or(|ns| *t == format!("{}/{STATE_SUFFIX}", ns.trim_end_matches('/'))))
+        .filter(|t| CONTROLLER_STATE.namespace_in(t).is_some())
+        .filter(|t| namespace.is_none_or(|ns| *t == CONTROLLER_STATE.in_namespace(ns)))
         .collect();
     match candidates.as_slice() {
         [one] => Ok((*one).to_owned()),
@@ -115,6 +114,7 @@ fn build_run(
     for state in states {
         let time_s = (state.header.stamp.to_nanos() - start_ns) as f64 * 1e-9;
         series.note_controller(time_s, &state.controller)?;
+        series.note_drill_phase(time_s, &state.drill_phase)?;
         series.push(sample_of(time_s, state))?;
     }
     let (mut matched_commands, mut unmatched_commands) = (0, 0);

@@ -16,15 +16,17 @@
 
 #[cfg(feature = "bag")]
 pub mod bag;
+pub mod drill;
 pub mod error;
 pub mod metrics;
 pub mod plot;
 pub mod series;
 
+pub use drill::DrillCycleMetrics;
 pub use error::ReportError;
 pub use metrics::{
     CommandMetrics, ErrorStats, LatencyMetrics, Metrics, MetricsOptions, ModelErrorMetrics,
     SegmentMetrics, TrackingErrorMetrics, DEFAULT_WINDOW_S, MODEL_ERROR_LEVEL_M,
 };
 pub use plot::{plot_png, plot_png_sized, PLOT_HEIGHT_PX, PLOT_WIDTH_PX};
-pub use series::{Sample, Segment, Series, MAX_THETA};
+pub use series::{PhaseMark, Sample, Segment, Series, MAX_THETA};

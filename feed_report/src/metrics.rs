@@ -142,6 +142,12 @@ pub struct Metrics {
     pub command_v: CommandMetrics,
     pub segments: Vec<SegmentMetrics>,
     pub latency_s: Option<LatencyMetrics>,
+    /// The (last) drill cycle's per-phase metrics, when the series has its phases.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drill_cycle: Option<crate::drill::DrillCycleMetrics>,
+    /// Every drill cycle's, in order (the last is `drill_cycle`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub drill_cycles: Vec<crate::drill::DrillCycleMetrics>,
 }
 
 impl Metrics {
@@ -159,6 +165,7 @@ impl Metrics {
         let window_start = window_start_index(time_s, end_s - options.window_s);
         let tracking = series.tracking_error_m();
         let model = series.model_error_m();
+        let drill_cycles = crate::drill::DrillCycleMetrics::compute_each(series);
 
         let tracking_window = error_stats(&tracking[window_start..]);
         let tracking_error_m = TrackingErrorMetrics {
@@ -190,6 +197,8 @@ impl Metrics {
             command_v: command_metrics(time_s, series.command_v(), series.command_limit_v()),
             segments: segment_metrics(series),
             latency_s: latency_metrics(series.latency_s()),
+            drill_cycle: drill_cycles.last().cloned(),
+            drill_cycles,
         })
     }
 }
@@ -335,6 +344,13 @@ impl std::fmt::Display for Metrics {
         }
         if let Some(l) = &self.latency_s {
             writeln!(f, "latency ({} commands)  median {:.3} ms  p99 {:.3} ms  max {:.3} ms", l.samples, l.median_s * 1e3, l.p99_s * 1e3, l.max_s * 1e3)?;
+        }
+        let n = self.drill_cycles.len();
+        for (k, d) in self.drill_cycles.iter().enumerate() {
+            if n > 1 {
+                writeln!(f, "drill cycle {} of {n}:", k + 1)?;
+            }
+            write!(f, "{d}")?;
         }
         Ok(())
     }

@@ -28,14 +28,15 @@ const MIN_HEIGHT_PX: u32 = 300;
 /// Buckets per line: two points (min, max) each, about one bucket per horizontal pixel.
 const DECIMATION_BUCKETS: usize = 1500;
 
-const COLOR_REFERENCE: RGBColor = RGBColor(0, 0, 0);
-const COLOR_POSITION: RGBColor = RGBColor(31, 119, 180);
-const COLOR_MODEL: RGBColor = RGBColor(255, 127, 14);
-const COLOR_TRACKING_ERROR: RGBColor = RGBColor(214, 39, 40);
-const COLOR_MODEL_ERROR: RGBColor = RGBColor(44, 160, 44);
-const COLOR_COMMAND: RGBColor = RGBColor(148, 103, 189);
-const COLOR_LIMIT: RGBColor = RGBColor(120, 120, 120);
-const THETA_COLORS: [RGBColor; 8] = [
+/// Trace colours, public so that the tests find each trace in the image.
+pub const COLOR_REFERENCE: RGBColor = RGBColor(0, 0, 0);
+pub const COLOR_POSITION: RGBColor = RGBColor(31, 119, 180);
+pub const COLOR_MODEL: RGBColor = RGBColor(255, 127, 14);
+pub const COLOR_TRACKING_ERROR: RGBColor = RGBColor(214, 39, 40);
+pub const COLOR_MODEL_ERROR: RGBColor = RGBColor(44, 160, 44);
+pub const COLOR_COMMAND: RGBColor = RGBColor(148, 103, 189);
+pub const COLOR_LIMIT: RGBColor = RGBColor(120, 120, 120);
+pub const THETA_COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -45,7 +46,15 @@ const THETA_COLORS: [RGBColor; 8] = [
     RGBColor(227, 119, 194),
     RGBColor(23, 190, 207),
 ];
-const PHASE_COLORS: [RGBColor; 3] = [RGBColor(70, 130, 220), RGBColor(240, 160, 40), RGBColor(120, 120, 120)];
+// Controllers use the first two or three; a drill cycle's six phases all of them.
+const PHASE_COLORS: [RGBColor; 6] = [
+    RGBColor(70, 130, 220),
+    RGBColor(240, 160, 40),
+    RGBColor(120, 120, 120),
+    RGBColor(60, 170, 90),
+    RGBColor(200, 70, 160),
+    RGBColor(190, 60, 50),
+];
 
 /// Draws the run into a 1600x1200 PNG at `path`.
 pub fn plot_png(series: &Series, path: &Path, title: &str) -> Result<(), ReportError> {
@@ -278,8 +287,9 @@ fn draw_line<'a>(
     Ok(())
 }
 
-/// Shades each controller phase (colour per controller name, in order of appearance) and marks
-/// each change point with a vertical line; names the phases above the chart in `name_area`.
+/// Shades each phase (colour per name, in order of appearance): the drill cycle's phases when the
+/// series has them, else the controller phases; marks each change point with a vertical line;
+/// names the phases above the chart in `name_area`.
 fn shade_phases<'a>(
     chart: &mut Chart<'a>,
     series: &Series,
@@ -287,18 +297,22 @@ fn shade_phases<'a>(
     y_range: &Range<f64>,
     name_area: Option<&DrawingArea<BitMapBackend<'a>, Shift>>,
 ) -> Result<(), DrawingAreaErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>> {
-    let segments = series.segments();
+    let segments: Vec<(f64, &str)> = if series.drill_phases().is_empty() {
+        series.segments().iter().map(|s| (s.start_s, s.controller.as_str())).collect()
+    } else {
+        series.drill_phases().iter().map(|m| (m.start_s, m.phase.as_str())).collect()
+    };
     let mut names: Vec<&str> = Vec::new();
-    for (k, segment) in segments.iter().enumerate() {
-        let start = segment.start_s.max(time_range.start);
-        let end = segments.get(k + 1).map_or(time_range.end, |next| next.start_s).min(time_range.end);
-        if end <= start {
+    for (k, &(start_s, name)) in segments.iter().enumerate() {
+        let start = start_s.max(time_range.start);
+        let end = segments.get(k + 1).map_or(time_range.end, |next| next.0).min(time_range.end);
+        if end <= start || name.is_empty() {
             continue;
         }
-        let color_index = match names.iter().position(|n| *n == segment.controller) {
+        let color_index = match names.iter().position(|n| *n == name) {
             Some(i) => i,
             None => {
-                names.push(&segment.controller);
+                names.push(name);
                 names.len() - 1
             }
         };
@@ -318,7 +332,7 @@ fn shade_phases<'a>(
             let (x_px, _) = chart.backend_coord(&(start, y_range.end));
             let (base_x, _) = area.get_base_pixel();
             let style = (FONT, 18).into_font().color(&color).pos(Pos::new(HPos::Left, VPos::Top));
-            area.draw_text(&format!("▌{}", segment.controller), &style, (x_px - base_x, 4))?;
+            area.draw_text(&format!("▌{name}"), &style, (x_px - base_x, 4))?;
         }
     }
     Ok(())

@@ -58,6 +58,14 @@ pub struct Segment {
     pub controller: String,
 }
 
+/// A drill-cycle phase: from `start_s` on (until the next mark) the cycle was in `phase`; an
+/// empty `phase` marks the end of a cycle.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PhaseMark {
+    pub start_s: f64,
+    pub phase: String,
+}
+
 /// Columns over time of one run (SoA). Every column has `len()` entries, except `latency_s`,
 /// which has one entry per matched command (it may be empty: no latency known).
 #[derive(Clone, Debug)]
@@ -71,6 +79,7 @@ pub struct Series {
     command_v: Vec<f64>,
     theta: Vec<Vec<f64>>,
     segments: Vec<Segment>,
+    drill_phases: Vec<PhaseMark>,
     latency_s: Vec<f64>,
     command_limit_v: f64,
 }
@@ -100,6 +109,7 @@ impl Series {
             command_v: column(),
             theta: (0..theta_count).map(|_| column()).collect(),
             segments: Vec::new(),
+            drill_phases: Vec::new(),
             latency_s: Vec::new(),
             command_limit_v,
         })
@@ -194,6 +204,25 @@ impl Series {
     /// Controller change points, in time order.
     pub fn segments(&self) -> &[Segment] {
         &self.segments
+    }
+
+    /// Notes the drill cycle's phase at `time_s` ("" = none); a mark only when it changes, and
+    /// none while no cycle has run. Returns whether it marked.
+    pub fn note_drill_phase(&mut self, time_s: f64, phase: &str) -> Result<bool, ReportError> {
+        let last = self.drill_phases.last().map_or("", |m| m.phase.as_str());
+        if last == phase {
+            return Ok(false);
+        }
+        if !time_s.is_finite() {
+            return Err(ReportError::NonFiniteTime { index: self.time_s.len(), time_s });
+        }
+        self.drill_phases.push(PhaseMark { start_s: time_s, phase: phase.to_owned() });
+        Ok(true)
+    }
+
+    /// The drill-cycle phase marks, in time order.
+    pub fn drill_phases(&self) -> &[PhaseMark] {
+        &self.drill_phases
     }
     /// Measured latencies [s]; empty when none are known.
     pub fn latency_s(&self) -> &[f64] {

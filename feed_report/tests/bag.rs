@@ -1,5 +1,7 @@
 //! A Series from a bag written here with feed_bag: samples, segments, θ, latency, and the bin.
 
+mod png_traces;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -174,7 +176,14 @@ fn the_bin_prints_json_and_writes_plot_and_json_files() {
     assert_eq!(printed["steps"], STEPS);
     assert!(printed["model_error_m"]["last_above_1e-4_s"].is_f64());
     assert!(String::from_utf8_lossy(&output.stderr).contains("mm"));
-    assert_eq!(&std::fs::read(&plot).unwrap()[..4], b"\x89PNG");
+    // The plot shows the bag's run: y, r − y and u drawn across its 3 s, in their panels (of four: θ too).
+    let image = png_traces::read_png(&plot);
+    let (first, last, _) = png_traces::span(&image.trace(feed_report::plot::COLOR_POSITION, image.panel_rows(0, 4)));
+    assert!(last - first > 1200, "y drawn over columns {first}..{last} only");
+    for (what, color, panel) in [("r − y", feed_report::plot::COLOR_TRACKING_ERROR, 1), ("u", feed_report::plot::COLOR_COMMAND, 2)] {
+        let (start, end, drawn) = png_traces::span(&image.trace(color, image.panel_rows(panel, 4)));
+        assert!(start <= first + 2 && end + 2 >= last && drawn > (last - first) * 9 / 10, "{what} drawn over {start}..{end} ({drawn} columns)");
+    }
 
     let missing = Command::new(env!("CARGO_BIN_EXE_feed_report")).arg(out.join("no-such-bag")).output().unwrap();
     assert!(!missing.status.success());

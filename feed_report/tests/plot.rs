@@ -1,9 +1,23 @@
-//! The plot: a real PNG of the requested size, fast on a 60 s 1 kHz run.
+//! The plot: a real PNG of the requested size, fast on a 60 s 1 kHz run, with every trace drawn
+//! where and when its data says (found by colour in the image read back).
+
+mod png_traces;
 
 use std::path::PathBuf;
 use std::time::Instant;
 
+use feed_report::plot::{COLOR_COMMAND, COLOR_MODEL, COLOR_MODEL_ERROR, COLOR_POSITION, COLOR_REFERENCE, COLOR_TRACKING_ERROR, THETA_COLORS};
 use feed_report::{plot_png, plot_png_sized, ReportError, Sample, Series};
+use png_traces::{read_png, span};
+
+/// Sign changes of a trace's row about its median: two per period of a sine.
+fn crossings(trace: &[Option<f64>]) -> usize {
+    let mut rows: Vec<f64> = trace.iter().flatten().copied().collect();
+    rows.sort_by(f64::total_cmp);
+    let median = rows[rows.len() / 2];
+    let signs: Vec<bool> = trace.iter().flatten().filter(|r| (**r - median).abs() > 1.0).map(|r| *r > median).collect();
+    signs.windows(2).filter(|w| w[0] != w[1]).count()
+}
 
 fn out_path(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
@@ -55,6 +69,40 @@ fn plot_of_a_long_run_is_a_1600x1200_png_made_quickly() {
     // Debug builds are slow; the bound is for release (`cargo test --release`) with headroom.
     let limit_s = if cfg!(debug_assertions) { 10.0 } else { 1.0 };
     assert!(elapsed_s < limit_s, "plotting took {elapsed_s:.3} s");
+
+    // Four panels (position, errors, command, θ), every trace across the 60 s where it has data.
+    let image = read_png(&path);
+    let panel = |k| image.panel_rows(k, 4);
+    let tracking = image.trace(COLOR_TRACKING_ERROR, panel(1));
+    let (first, last, drawn) = span(&tracking);
+    let columns = last - first + 1;
+    assert!(columns > 1200 && drawn as f64 > 0.95 * columns as f64, "r − y drawn in {drawn} of {columns} columns");
+    // x of time t on the shared axis (first..last are t = 0..60 s).
+    let column_of = |t_s: f64| (first as f64 + t_s / 59.999 * (columns - 1) as f64).round() as usize;
+    let covered = |trace: &[Option<f64>], from: usize, to: usize| trace[from..=to].iter().filter(|v| v.is_some()).count() as f64 / (to - from + 1) as f64;
+    // r − y and u are 2 Hz sines: 2 crossings of their median per period, 240 in 60 s.
+    for (what, trace) in [("r − y", tracking.clone()), ("u", image.trace(COLOR_COMMAND, panel(2)))] {
+        let n = crossings(&trace);
+        assert!((220..=250).contains(&n), "{what}: {n} crossings of its median, want ≈ 240");
+    }
+    // y until the switch at 10 s; from there on ym, 2 mm from y at most, is drawn over it.
+    let (position, model) = (image.trace(COLOR_POSITION, panel(0)), image.trace(COLOR_MODEL, panel(0)));
+    // (About 80 % of the columns show them: r is drawn last, on top, and on the steep flanks of
+    // an 11-pixel period it covers the 2-pixel line in some columns.)
+    assert!(covered(&position, first, column_of(10.0) - 1) > 0.7, "y not drawn over 0..10 s");
+    assert!(covered(&model, column_of(10.0) + 1, last) > 0.7, "ym not drawn over 10..60 s");
+    // ym and y − ym exist from the switch at 10 s only.
+    for (what, trace) in [("ym", model), ("y − ym", image.trace(COLOR_MODEL_ERROR, panel(1)))] {
+        let (start, _, _) = span(&trace);
+        assert!(start.abs_diff(column_of(10.0)) <= 3, "{what} starts at column {start}, t = 10 s is {}", column_of(10.0));
+    }
+    // θ1…θ6 in the fourth panel, to the end; all are 0 before 10 s, where θ6, drawn last, hides
+    // the others, which show from the switch on.
+    for (k, color) in THETA_COLORS.iter().take(6).enumerate() {
+        let (start, end, _) = span(&image.trace(*color, panel(3)));
+        let want_start = if k == 5 { first } else { column_of(10.0) };
+        assert!(start.abs_diff(want_start) <= 3 && end + 4 >= last, "θ{} drawn over columns {start}..{end}, want {want_start}..{last}", k + 1);
+    }
 }
 
 #[test]
@@ -68,6 +116,33 @@ fn plot_of_a_pole_placement_run_without_theta() {
     let path = out_path("step_pp.png");
     plot_png_sized(&series, &path, "step, pole placement", (800, 600)).unwrap();
     assert_eq!(png_size(&std::fs::read(&path).unwrap()), (800, 600));
+
+    // Three panels; r − y = 10·e^(−50 t) mm falls from the top of its panel to a flat line at 0
+    // within the first tenth of the 2 s (e^(−10) ≈ 0), and stays there.
+    let image = read_png(&path);
+    let rows = image.panel_rows(1, 3);
+    let error = image.trace(COLOR_TRACKING_ERROR, rows.clone());
+    let (first, last, _) = span(&error);
+    let settled: Vec<u32> = image
+        .pixels(COLOR_TRACKING_ERROR, rows.clone())
+        .into_iter()
+        .filter(|&(x, _)| x as usize > first + (last - first) / 5)
+        .map(|(_, y)| y)
+        .collect();
+    let mut sorted = settled.clone();
+    sorted.sort();
+    let zero_row = sorted[sorted.len() / 2];
+    let flat = settled.iter().filter(|y| y.abs_diff(zero_row) <= 2).count();
+    assert!(flat as f64 > 0.9 * settled.len() as f64, "{flat} of {} settled pixels on the zero line", settled.len());
+    let top = image.pixels(COLOR_TRACKING_ERROR, rows.clone()).into_iter().filter(|&(x, _)| (x as usize) < first + 5).map(|(_, y)| y).min().unwrap();
+    let height = rows.end - rows.start;
+    assert!(zero_row - top > height / 2, "the error starts {} px above its zero line of a {height} px panel", zero_row - top);
+    // y rises to r = 10 mm: once settled, the position trace lies on the reference's row.
+    // (Black is also the axes' colour, so r is looked for on y's row only.)
+    let x = first + (last - first) / 2;
+    let y_row = image.trace(COLOR_POSITION, image.panel_rows(0, 3))[x].expect("y drawn at mid-run");
+    let r_on_y = image.pixels(COLOR_REFERENCE, image.panel_rows(0, 3)).into_iter().any(|(px, py)| px as usize == x && (py as f64 - y_row).abs() <= 2.0);
+    assert!(r_on_y, "at mid-run r is not drawn on y's row {y_row}");
 }
 
 #[test]

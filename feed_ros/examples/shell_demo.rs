@@ -1,6 +1,8 @@
 //! A minimal feed node on the shell, for tests and as a template: it subscribes `feed/in`
 //! (std_msgs/Float64) and publishes `gain * data` (mode `echo`) or the last output (mode `hold`) on
 //! `feed/out`. `gain` must not exceed `limit` (a cross-parameter rule the shell cannot know).
+//! It also echoes sensor_msgs/JointState from `feed/joints_in` to `feed/joints_out` unchanged, so
+//! a test can send samples of any size through a ros2-client node and back.
 //!
 //! `cargo run -p feed_ros --example shell_demo -- --ros-args -p gain:=2.0 -r __ns:=/arm1`
 
@@ -14,6 +16,30 @@ use std::borrow::Cow;
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 struct Float64 {
     data: f64,
+}
+
+/// builtin_interfaces/msg/Time
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Time {
+    sec: i32,
+    nanosec: u32,
+}
+
+/// std_msgs/msg/Header
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Header {
+    stamp: Time,
+    frame_id: String,
+}
+
+/// sensor_msgs/msg/JointState
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct JointState {
+    header: Header,
+    name: Vec<String>,
+    position: Vec<f64>,
+    velocity: Vec<f64>,
+    effort: Vec<f64>,
 }
 
 static TABLE: ParamTable = ParamTable {
@@ -81,11 +107,18 @@ async fn main() {
     let output = shell
         .publisher::<Float64>("feed/out", "std_msgs", "Float64", &qos::reliable())
         .unwrap_or_else(|e| panic!("{e}"));
+    let joints_in = shell
+        .subscription::<JointState>("feed/joints_in", "sensor_msgs", "JointState", &qos::reliable())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let joints_out = shell
+        .publisher::<JointState>("feed/joints_out", "sensor_msgs", "JointState", &qos::reliable())
+        .unwrap_or_else(|e| panic!("{e}"));
     let mut updates = shell.param_updates();
     let mut params = shell.params();
     println!("ready {} in={} out={}", shell.identity().fully_qualified_name(), shell.resolve("feed/in").unwrap(), shell.resolve("feed/out").unwrap());
     let inputs = input.async_stream();
-    tokio::pin!(shutdown, inputs);
+    let joints = joints_in.async_stream();
+    tokio::pin!(shutdown, inputs, joints);
     let mut last = 0.0;
     loop {
         tokio::select! {
@@ -107,6 +140,15 @@ async fn main() {
                 }
                 Err(e) => log.warn(&format!("feed/in: {e}")),
             },
+            Some(msg) = joints.next() => match msg {
+                Ok((m, _)) => {
+                    if let Err(e) = joints_out.publish(m) {
+                        log.warn(&format!("publish feed/joints_out: {e}"));
+                    }
+                }
+                Err(e) => log.warn(&format!("feed/joints_in: {e}")),
+            },
         }
     }
+    shell.shutdown().await;
 }

@@ -1,20 +1,25 @@
 //! ROS time: the system clock, or the last /clock message when `use_sim_time` is true.
 //!
 //! ros2-client's own sim time subscribes /clock with the wrong type (builtin_interfaces/Time),
-//! so the shell subscribes `rosgraph_msgs/msg/Clock` itself and feeds a [`NodeClock`].
+//! so the shell subscribes `rosgraph_msgs/msg/Clock` itself and feeds a [`NodeClock`]. Times are
+//! feed_msgs' `builtin_interfaces/msg/Time`, the workspace's one; [`to_ros2_client`] converts where
+//! ros2-client's own messages (/rosout, /parameter_events) want its type.
 
-use ros2_client::builtin_interfaces::Time;
-use serde::{Deserialize, Serialize};
+use feed_msgs::builtin_interfaces::Time;
 use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-/// `rosgraph_msgs/msg/Clock`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Clock {
-    pub clock: Time,
+/// ros2-client's wire-identical `Time`, for its own message structs.
+pub(crate) fn to_ros2_client(t: Time) -> ros2_client::builtin_interfaces::Time {
+    ros2_client::builtin_interfaces::Time::from_nanos(t.to_nanos())
 }
-impl ros2_client::Message for Clock {}
+
+/// The system clock as ROS time (before the epoch: the epoch).
+pub(crate) fn system_now() -> Time {
+    let nanos = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    Time::from_nanos(i64::try_from(nanos).unwrap_or(i64::MAX))
+}
 
 const NO_CLOCK: i64 = i64::MIN;
 
@@ -71,7 +76,7 @@ impl NodeClock {
         if self.use_sim_time() {
             self.sim_time().unwrap_or(Time::ZERO)
         } else {
-            Time::now()
+            system_now()
         }
     }
 

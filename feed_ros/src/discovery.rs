@@ -1,5 +1,9 @@
 //! How far the node looks for peers: ROS 2's `ROS_AUTOMATIC_DISCOVERY_RANGE` (and the deprecated
-//! `ROS_LOCALHOST_ONLY`), which ros2-client ignores by itself.
+//! `ROS_LOCALHOST_ONLY`) and `ROS_STATIC_PEERS`, which ros2-client ignores by itself.
+//!
+//! Static peers get the participant's discovery announcements by unicast (a vendored RustDDS
+//! patch, `DomainParticipantBuilder::with_static_peers`), beside multicast: two hosts on a
+//! network that blocks multicast find each other when either names the other, as with rmw.
 //!
 //! `LOCALHOST` keeps the participant on the loopback interface: discovery goes to the localhost
 //! peers, and user data is never multicast on a network interface. Besides keeping a bench setup
@@ -55,15 +59,56 @@ impl DiscoveryRange {
         }
     }
 
-    /// The DomainParticipant for `domain_id` restricted to this range.
+    /// The DomainParticipant for `domain_id` restricted to this range, announcing itself also to
+    /// the hosts of `ROS_STATIC_PEERS` ([`static_peers_from_env`]).
     pub fn participant(self, domain_id: u16) -> Result<rustdds::DomainParticipant, StartError> {
-        let builder = rustdds::DomainParticipantBuilder::new(domain_id);
+        self.participant_with_peers(domain_id, &static_peers_from_env()?)
+    }
+
+    /// [`DiscoveryRange::participant`] with the static peers given.
+    pub fn participant_with_peers(self, domain_id: u16, static_peers: &[IpAddr]) -> Result<rustdds::DomainParticipant, StartError> {
+        let builder = rustdds::DomainParticipantBuilder::new(domain_id).with_static_peers(static_peers.iter().copied());
         let builder = match self {
             DiscoveryRange::Subnet => builder,
             DiscoveryRange::Localhost => builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]),
         };
         builder.build().map_err(|e| StartError::Dds(format!("participant: {e}")))
     }
+}
+
+/// `ROS_STATIC_PEERS` (ROS 2 Jazzy and later): unicast peers for discovery where multicast does
+/// not go. Unset or empty: none.
+pub fn static_peers_from_env() -> Result<Vec<IpAddr>, StartError> {
+    match std::env::var("ROS_STATIC_PEERS") {
+        Err(_) => Ok(vec![]),
+        Ok(v) => parse_static_peers(&v).map_err(StartError::Discovery),
+    }
+}
+
+/// Semicolon-separated IP addresses or host names, as rmw takes them (blanks around each and
+/// empty entries are ignored); a name resolves to its first IPv4 address. RustDDS speaks UDPv4
+/// only, so an IPv6 peer is refused with the reason.
+pub fn parse_static_peers(value: &str) -> Result<Vec<IpAddr>, String> {
+    use std::net::ToSocketAddrs;
+    let mut peers = Vec::new();
+    for entry in value.split(';').map(str::trim).filter(|e| !e.is_empty()) {
+        let addr = match entry.parse::<IpAddr>() {
+            Ok(a) => a,
+            Err(_) => (entry, 0)
+                .to_socket_addrs()
+                .ok()
+                .and_then(|mut addrs| addrs.find(|a| a.is_ipv4()))
+                .map(|a| a.ip())
+                .ok_or_else(|| format!("ROS_STATIC_PEERS: '{entry}' is neither an IPv4 address nor a host name that resolves to one"))?,
+        };
+        if addr.is_ipv6() {
+            return Err(format!("ROS_STATIC_PEERS: '{entry}' is IPv6; RustDDS discovers over UDPv4 only"));
+        }
+        if !peers.contains(&addr) {
+            peers.push(addr);
+        }
+    }
+    Ok(peers)
 }
 
 #[cfg(test)]
@@ -82,6 +127,15 @@ mod tests {
     fn the_range_wins_over_localhost_only() {
         assert_eq!(DiscoveryRange::parse(Some("SUBNET"), Some("1")).unwrap(), DiscoveryRange::Subnet);
         assert_eq!(DiscoveryRange::parse(Some("localhost"), None).unwrap(), DiscoveryRange::Localhost);
+    }
+
+    #[test]
+    fn static_peers_are_semicolon_separated_addresses_or_names() {
+        let v4 = |s: &str| s.parse::<IpAddr>().unwrap();
+        assert_eq!(parse_static_peers("").unwrap(), Vec::<IpAddr>::new());
+        assert_eq!(parse_static_peers(" 10.0.0.2 ; ;10.0.0.3;10.0.0.2;").unwrap(), vec![v4("10.0.0.2"), v4("10.0.0.3")]);
+        assert_eq!(parse_static_peers("localhost").unwrap(), vec![v4("127.0.0.1")]);
+        assert!(parse_static_peers("::1").unwrap_err().contains("IPv6"));
     }
 
     #[test]

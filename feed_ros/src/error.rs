@@ -39,15 +39,20 @@ impl StartError {
     /// 2 for bad arguments, parameters or environment; 1 for middleware failures.
     pub fn exit_code(&self) -> i32 {
         match self {
-            StartError::Dds(_) | StartError::NoRuntime => 1,
-            _ => 2,
+            StartError::Dds(_) | StartError::NoRuntime => crate::exit::FAILURE,
+            _ => crate::exit::USAGE,
         }
+    }
+
+    /// Prints the error to stderr and returns [`StartError::exit_code`], for a node's `run`.
+    pub fn report(&self) -> i32 {
+        eprintln!("error: {self}");
+        self.exit_code()
     }
 
     /// Prints the error to stderr and exits the process with [`StartError::exit_code`].
     pub fn exit(&self) -> ! {
-        eprintln!("error: {self}");
-        std::process::exit(self.exit_code())
+        std::process::exit(self.report())
     }
 }
 

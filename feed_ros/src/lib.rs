@@ -19,19 +19,23 @@
 //!             Ok(()) = updates.changed() => { let _new: ParamSet = updates.borrow_and_update().clone(); }
 //!         }
 //!     }
+//!     shell.shutdown().await; // peers see the node leave before the process exits
 //! }
 //! ```
 //!
 //! What the shell does for every node: `--ros-args` (`-p`, `--params-file`, `-r` remaps including
 //! `__node`/`__ns`, `--log-level`), ROS_DOMAIN_ID, the six parameter services served from the
 //! node's `ParamTable` (descriptions, ranges, read-only, rejection reasons), /parameter_events,
-//! `use_sim_time` with /clock, ROS_AUTOMATIC_DISCOVERY_RANGE, `cpu_affinity` / `thread_priority`
+//! `use_sim_time` with /clock, ROS_AUTOMATIC_DISCOVERY_RANGE and ROS_STATIC_PEERS, `cpu_affinity` / `thread_priority`
 //! when the table has them, topic name resolution, QoS profiles matching rclpy, /rosout
-//! logging and SIGINT/SIGTERM.
+//! logging (also of ros2-client and RustDDS, through the `log` crate), SIGINT/SIGTERM, and
+//! [`NodeShell::shutdown`], which leaves the ROS graph announced.
 
+pub mod action;
 pub mod clock;
 pub mod discovery;
 mod error;
+pub mod exit;
 pub mod logging;
 pub mod names;
 mod params;
@@ -39,8 +43,9 @@ pub mod qos;
 pub mod scheduling;
 mod shell;
 mod signal;
+mod topic;
 
-pub use clock::{Clock, NodeClock};
+pub use clock::NodeClock;
 pub use discovery::DiscoveryRange;
 pub use error::{NameError, ShellError, StartError};
 pub use logging::{Level, Logger};
@@ -51,5 +56,7 @@ pub use signal::{shutdown_signal, Signal};
 
 /// Re-exported so node crates need no direct dependency for the common types.
 pub use ros2_client;
-pub use ros2_client::builtin_interfaces::Time;
+/// The workspace's one `builtin_interfaces/msg/Time` and `rosgraph_msgs/msg/Clock` (feed_msgs').
+pub use feed_msgs::builtin_interfaces::Time;
+pub use feed_msgs::rosgraph_msgs::Clock;
 pub use ros2_client::{Publisher, QosProfile, Subscription};

@@ -63,6 +63,36 @@ pub(crate) struct ParamCore {
 
 /// Converts a ROS parameter value; integer arrays become double arrays (`ros2 param set poles
 /// "[-1, -2]"` sends integers). Types the tables never use are refused with the reason.
+/// `1e-05`, `-2E+20`: digits, an exponent, no `.`, as Python's `str(float)` prints small and
+/// large numbers and YAML 1.1 (PyYAML) reads back as a string.
+fn is_yaml11_unread_float(s: &str) -> bool {
+    let body = s.strip_prefix(['-', '+']).unwrap_or(s);
+    match body.split_once(['e', 'E']) {
+        Some((mantissa, exponent)) => {
+            let exponent = exponent.strip_prefix(['-', '+']).unwrap_or(exponent);
+            !mantissa.is_empty()
+                && mantissa.bytes().all(|b| b.is_ascii_digit())
+                && !exponent.is_empty()
+                && exponent.bytes().all(|b| b.is_ascii_digit())
+        }
+        None => false,
+    }
+}
+
+/// The one choice of `spec` that YAML 1.1 (PyYAML) reads as `b` (`off`/`no`/`n`/`false` or
+/// `on`/`yes`/`y`/`true`, any case), if there is exactly one.
+fn yaml11_bool_choice(spec: &ParamSpec, b: bool) -> Option<&'static str> {
+    const TRUE: [&str; 4] = ["on", "yes", "y", "true"];
+    const FALSE: [&str; 4] = ["off", "no", "n", "false"];
+    let Range::OneOf(choices) = spec.range else { return None };
+    let words = if b { TRUE } else { FALSE };
+    let mut matching = choices.iter().copied().filter(|c| words.contains(&c.to_ascii_lowercase().as_str()));
+    match (matching.next(), matching.next()) {
+        (Some(word), None) => Some(word),
+        _ => None,
+    }
+}
+
 pub(crate) fn from_ros(spec: &ParamSpec, v: &ParameterValue) -> Result<Value, String> {
     let other = |got: &str| {
         Err(format!("wrong type for {}: expected {}, got {got}", spec.name, spec.param_type().ros_name()))
@@ -71,12 +101,41 @@ pub(crate) fn from_ros(spec: &ParamSpec, v: &ParameterValue) -> Result<Value, St
         ParameterValue::NotSet => {
             return Err(format!("{} cannot be unset: it is declared by the node", spec.name))
         }
+        // The same loader reads a dumped `'off'` back as YAML 1.1's boolean false: a choice
+        // parameter with exactly one YAML 1.1 word for that boolean among its choices takes it.
+        ParameterValue::Boolean(b) if spec.param_type() == ParamType::String => match yaml11_bool_choice(spec, *b) {
+            Some(word) => Value::string(word),
+            None => return other(&format!("bool ({b})")),
+        },
         ParameterValue::Boolean(b) => Value::Bool(*b),
         ParameterValue::Integer(i) => Value::Integer(*i),
         ParameterValue::Double(d) => Value::Double(*d),
+        // rclpy's params-file loader (`ros2 param load`) sends every value through
+        // `yaml.safe_load(str(value))`, and YAML 1.1 reads `1e-05` (how Python prints 0.00001)
+        // as a string. Only that footprint is taken for a double: a number with an exponent and
+        // no decimal point, which YAML 1.1 never reads as a float. Any other string ("1.0",
+        // "fast") stays a wrong type.
+        ParameterValue::String(s) if spec.param_type() == ParamType::Double && is_yaml11_unread_float(s) => {
+            match s.parse::<f64>() {
+                Ok(d) if d.is_finite() => Value::Double(d),
+                _ => return other(&format!("string ({s})")),
+            }
+        }
         ParameterValue::String(s) => Value::string(s.clone()),
         ParameterValue::DoubleArray(a) => Value::DoubleArray(Cow::Owned(a.clone())),
         ParameterValue::IntegerArray(a) => Value::DoubleArray(Cow::Owned(a.iter().map(|i| *i as f64).collect())),
+        // An empty list has no element type: rclpy's `Parameter.Type.from_parameter_value([])`
+        // (what `ros2 param load` and `ros2 param set x "[]"` use) says BYTE_ARRAY, YAML parsers
+        // BOOL or STRING arrays. For an array parameter it is the empty array.
+        ParameterValue::ByteArray(a) if a.is_empty() && spec.param_type() == ParamType::DoubleArray => {
+            Value::DoubleArray(Cow::Owned(vec![]))
+        }
+        ParameterValue::BooleanArray(a) if a.is_empty() && spec.param_type() == ParamType::DoubleArray => {
+            Value::DoubleArray(Cow::Owned(vec![]))
+        }
+        ParameterValue::StringArray(a) if a.is_empty() && spec.param_type() == ParamType::DoubleArray => {
+            Value::DoubleArray(Cow::Owned(vec![]))
+        }
         ParameterValue::ByteArray(_) => return other("byte array"),
         ParameterValue::BooleanArray(_) => return other("bool array"),
         ParameterValue::StringArray(_) => return other("string array"),
@@ -106,6 +165,12 @@ fn ros_type(t: ParamType) -> u8 {
 /// The descriptor `describe_parameters` returns for a table row: description (with the unit),
 /// type, read-only (not changeable at run time), the numeric range as FloatingPointRange or
 /// IntegerRange (step 0 = continuous), and the range in words as additional_constraints.
+///
+/// A FloatingPointRange is inclusive at both ends (rcl_interfaces), so only a closed range is
+/// sent as one. A range open at its lower end, such as `rate_hz` (0, 20000], has none: sent
+/// from 0.0 it told tools 0 was allowed while the node refuses it, and sent from the next double
+/// above 0 (5e-324) it would name a value no configuration can use. Its exact rule is in
+/// additional_constraints instead.
 pub fn descriptor(spec: &ParamSpec) -> raw::ParameterDescriptor {
     let description = if spec.unit.is_empty() {
         spec.description.to_string()
@@ -113,16 +178,16 @@ pub fn descriptor(spec: &ParamSpec) -> raw::ParameterDescriptor {
         format!("{} [{}]", spec.description, spec.unit)
     };
     let (floating_point_range, integer_range) = match spec.range {
-        Range::Double { min, max } | Range::DoubleAbove { min, max } => {
-            (vec![raw::FloatingPointRange { from_value: min, to_value: max, step: 0.0 }], vec![])
-        }
+        Range::Double { min, max } => (vec![raw::FloatingPointRange { from_value: min, to_value: max, step: 0.0 }], vec![]),
         Range::Integer { min, max } => (vec![], vec![raw::IntegerRange { from_value: min, to_value: max, step: 0 }]),
         _ => (vec![], vec![]),
     };
     let additional_constraints = match (spec.range, spec.param_type()) {
         (Range::Any, ParamType::Double | ParamType::DoubleArray) => "any finite value".to_string(),
         (Range::Any, _) => String::new(),
-        (Range::DoubleAbove { min, max }, _) => format!("({min:?}, {max:?}]: strictly greater than {min:?}"),
+        (Range::DoubleAbove { min, max }, _) => {
+            format!("({min:?}, {max:?}]: strictly greater than {min:?} and at most {max:?}")
+        }
         (r, _) => r.to_string(),
     };
     raw::ParameterDescriptor {
@@ -224,6 +289,11 @@ impl ParamCore {
                 };
                 continue;
             }
+            if runtime && self.unchanged_read_only(&cand.set, name, value) {
+                // Setting a read-only parameter to the value it has changes nothing: accepted, so
+                // that `ros2 param dump` then `ros2 param load` of the same file loads cleanly.
+                continue;
+            }
             let r = if runtime { cand.set.set_at_runtime(name, value) } else { cand.set.set(name, value) };
             r.map_err(|e: ParamError| Refusal::Param(e.to_string()))?;
         }
@@ -234,6 +304,13 @@ impl ParamCore {
         }
         (self.validate)(&cand.set).map_err(Refusal::Invalid)?;
         Ok(cand)
+    }
+
+    fn unchanged_read_only(&self, set: &ParamSet, name: &str, value: &Value) -> bool {
+        match self.table.spec(name) {
+            Some(spec) if !spec.runtime => spec.check(value).ok().as_ref() == set.get(name),
+            _ => false,
+        }
     }
 
     /// `apply` for raw ROS values from a service request.
@@ -283,9 +360,9 @@ pub(crate) struct ParamTask {
     pub node_fq_name: String,
 }
 
-fn event(stamp: ros2_client::builtin_interfaces::Time, node: &str) -> raw::ParameterEvent {
+fn event(stamp: feed_msgs::builtin_interfaces::Time, node: &str) -> raw::ParameterEvent {
     raw::ParameterEvent {
-        stamp,
+        stamp: crate::clock::to_ros2_client(stamp),
         node: node.to_string(),
         new_parameters: vec![],
         changed_parameters: vec![],
@@ -476,6 +553,14 @@ mod tests {
                 description: "steps",
                 runtime: true,
             },
+            ParamSpec {
+                name: "theta",
+                default: Value::DoubleArray(Cow::Borrowed(&[1.0])),
+                range: Range::DoubleArray { min_len: 0, max_len: 4, min: -5.0, max: 5.0 },
+                unit: "",
+                description: "theta",
+                runtime: true,
+            },
         ],
     };
 
@@ -544,21 +629,110 @@ mod tests {
         assert_eq!(d.description, "loop rate [Hz]");
         assert!(d.read_only);
         assert_eq!(d.r#type, raw::ParameterType::DOUBLE);
-        assert_eq!(d.floating_point_range[0].to_value, 20000.0);
-        assert!(d.additional_constraints.contains("strictly greater than 0.0"));
+        assert!(d.floating_point_range.is_empty(), "an open range is no inclusive FloatingPointRange");
+        assert_eq!(d.additional_constraints, "(0.0, 20000.0]: strictly greater than 0.0 and at most 20000.0");
+        let d = c.describe("gain");
+        assert_eq!((d.floating_point_range[0].from_value, d.floating_point_range[0].to_value), (0.0, 10.0));
         let d = c.describe("steps");
         assert_eq!((d.integer_range[0].from_value, d.integer_range[0].to_value), (1, 9));
         assert!(!d.read_only);
         assert_eq!(c.describe("nope").r#type, raw::ParameterType::NOT_SET);
     }
 
+    /// What describe_parameters sends is what set_parameters does: a FloatingPointRange or
+    /// IntegerRange is inclusive, so each bound must be accepted and the next value outside it
+    /// refused, for every row of the table.
+    #[test]
+    fn every_described_range_is_the_one_set_enforces() {
+        for spec in TABLE.params {
+            let d = descriptor(spec);
+            let verdict = |v: Value| spec.check(&v).is_ok();
+            for r in &d.floating_point_range {
+                assert!(verdict(Value::Double(r.from_value)) && verdict(Value::Double(r.to_value)), "{}", spec.name);
+                assert!(!verdict(Value::Double(r.from_value.next_down())), "{}", spec.name);
+                assert!(!verdict(Value::Double(r.to_value.next_up())), "{}", spec.name);
+            }
+            for r in &d.integer_range {
+                assert!(verdict(Value::Integer(r.from_value)) && verdict(Value::Integer(r.to_value)), "{}", spec.name);
+                assert!(!verdict(Value::Integer(r.from_value - 1)) && !verdict(Value::Integer(r.to_value + 1)), "{}", spec.name);
+            }
+            if let Range::DoubleAbove { min, max } = spec.range {
+                assert!(d.floating_point_range.is_empty());
+                assert!(!verdict(Value::Double(min)) && verdict(Value::Double(min.next_up())) && verdict(Value::Double(max)));
+            }
+        }
+    }
+
+    #[test]
+    fn an_empty_list_of_any_type_is_the_empty_array() {
+        let c = core();
+        let st = c.initial();
+        for empty in [
+            ParameterValue::ByteArray(vec![]),
+            ParameterValue::BooleanArray(vec![]),
+            ParameterValue::StringArray(vec![]),
+            ParameterValue::IntegerArray(vec![]),
+            ParameterValue::DoubleArray(vec![]),
+        ] {
+            let what = format!("{empty:?}");
+            let new = c.apply_ros(&st, &[rp("theta", empty)]).unwrap_or_else(|r| panic!("{what}: {r:?}"));
+            assert_eq!(new.set.get("theta"), Some(&Value::DoubleArray(Cow::Owned(vec![]))), "{what}");
+        }
+        // `ros2 param load` of a dumped 1e-05 sends the string "1e-05": that is the number...
+        let small = c.apply_ros(&st, &[rp("friction.coulomb", ParameterValue::String("1e-05".into()))]).unwrap();
+        assert_eq!(small.set.f64("friction.coulomb"), 1e-5);
+        // ...but a word, a number YAML 1.1 reads as a float anyway ("1.0", "1.5e-3"), or one that
+        // is not finite, is still the wrong type.
+        for word in ["fast", "inf", "NaN", "", "1.0", "1.5e-3", "1e", "e5", "1e-05x"] {
+            let e = c.apply_ros(&st, &[rp("gain", ParameterValue::String(word.into()))]).unwrap_err().reason();
+            assert!(e.contains("expected double, got string"), "{word}: {e}");
+        }
+        // Only empty ones: a list of booleans is still the wrong type, and so is [] for a scalar.
+        let e = c.apply_ros(&st, &[rp("theta", ParameterValue::BooleanArray(vec![true]))]).unwrap_err().reason();
+        assert!(e.contains("got bool array"), "{e}");
+        let e = c.apply_ros(&st, &[rp("gain", ParameterValue::ByteArray(vec![]))]).unwrap_err().reason();
+        assert!(e.contains("got byte array"), "{e}");
+    }
+
+    #[test]
+    fn yaml_1_1_booleans_and_exponents_map_back_to_what_was_dumped() {
+        let spec = |choices: &'static [&'static str]| ParamSpec {
+            name: "mode",
+            default: Value::string("off"),
+            range: Range::OneOf(choices),
+            unit: "",
+            description: "",
+            runtime: true,
+        };
+        // A dumped 'off' comes back from `ros2 param load` as false: the one false-word choice.
+        assert_eq!(from_ros(&spec(&["off", "fixed", "adaptive"]), &ParameterValue::Boolean(false)), Ok(Value::string("off")));
+        // No true-word among those choices, and two false-words are ambiguous: wrong type.
+        assert!(from_ros(&spec(&["off", "fixed", "adaptive"]), &ParameterValue::Boolean(true)).unwrap_err().contains("got bool"));
+        assert!(from_ros(&spec(&["off", "no"]), &ParameterValue::Boolean(false)).unwrap_err().contains("got bool"));
+        for (text, yes) in [("1e-05", true), ("-2E+20", true), ("1.0", false), ("1e", false), ("e5", false), ("1e-5.0", false)] {
+            assert_eq!(is_yaml11_unread_float(text), yes, "{text}");
+        }
+    }
+
+    #[test]
+    fn a_read_only_parameter_set_to_its_own_value_changes_nothing() {
+        let c = core();
+        let st = c.initial();
+        let same = c.apply_ros(&st, &[rp("rate_hz", ParameterValue::Double(1000.0))]).unwrap();
+        assert!(c.diff(&st, &same).is_empty());
+        let same = c.apply_ros(&st, &[rp("rate_hz", ParameterValue::Integer(1000))]).unwrap();
+        assert!(c.diff(&st, &same).is_empty());
+        let e = c.apply_ros(&st, &[rp("rate_hz", ParameterValue::Double(999.0))]).unwrap_err().reason();
+        assert!(e.contains("cannot be changed while the node runs"), "{e}");
+    }
+
     #[test]
     fn listing_follows_rclcpp() {
         let c = core();
         let all = c.list(&[], 0);
-        assert_eq!(all.names, vec!["rate_hz", "gain", "friction.coulomb", "steps", "use_sim_time"]);
+        assert_eq!(all.names, vec!["rate_hz", "gain", "friction.coulomb", "steps", "theta", "use_sim_time"]);
         assert_eq!(all.prefixes, vec!["friction"]);
-        assert_eq!(c.list(&[], 1).names.len(), 4);
+        assert_eq!(c.list(&[], 1).names.len(), 5);
         assert_eq!(c.list(&["friction".into()], 0).names, vec!["friction.coulomb"]);
     }
 }

@@ -1,12 +1,14 @@
 //! `NodeShell`: start-up of a feed node from its parameter table and command line.
 
-use crate::clock::{Clock, NodeClock};
+use crate::clock::NodeClock;
+use feed_msgs::rosgraph_msgs::Clock;
 use crate::discovery::DiscoveryRange;
 use crate::error::{NameError, ShellError, StartError};
-use crate::logging::{Level, Logger};
+use crate::logging::{forward_library_logs, install_library_logger, LogLevels, Logger};
 use crate::names::{NodeIdentity, Remap};
 use crate::params::{ParamCore, ParamServers, ParamTask, Validator};
 use crate::scheduling;
+use feed_msgs::topics::CLOCK;
 use feed_params::scheduling::{CPU_AFFINITY, THREAD_PRIORITY};
 use feed_params::{load_params_file_for, parse_ros_args, ParamSet, ParamTable, Value};
 use futures::StreamExt;
@@ -36,7 +38,10 @@ pub fn domain_id_from_env() -> Result<u16, StartError> {
 /// subscription and the logger. Dropping it stops its background tasks.
 pub struct NodeShell {
     tasks: Vec<JoinHandle<()>>,
-    node: Node,
+    /// Ends by itself when the node is dropped (which signals it).
+    spinner: Option<JoinHandle<()>>,
+    /// `None` only inside [`NodeShell::shutdown`].
+    node: Option<Node>,
     identity: NodeIdentity,
     domain_id: u16,
     discovery: DiscoveryRange,
@@ -44,11 +49,14 @@ pub struct NodeShell {
     clock: NodeClock,
     logger: Logger,
     rest: Vec<String>,
+    /// Declared last, so dropped last: the node's writers go while the participant still
+    /// exists (ros2-client's `Node` drops its context before its own writers).
+    _context: Context,
 }
 
 impl Drop for NodeShell {
     fn drop(&mut self) {
-        for t in &self.tasks {
+        for t in self.tasks.iter().chain(&self.spinner) {
             t.abort();
         }
     }
@@ -83,10 +91,7 @@ impl NodeShell {
     {
         let runtime = tokio::runtime::Handle::try_current().map_err(|_| StartError::NoRuntime)?;
         let args = parse_ros_args(argv.into_iter().skip(1))?;
-        let threshold = match &args.log_level {
-            None => Level::Info,
-            Some(l) => Level::parse(l).ok_or_else(|| StartError::LogLevel(l.clone()))?,
-        };
+        let levels = LogLevels::parse(&args.log_levels).map_err(StartError::LogLevel)?;
         let remaps = args
             .remaps
             .iter()
@@ -114,6 +119,7 @@ impl NodeShell {
         // Before the participant exists, so the DDS threads it starts inherit it.
         let scheduling = Self::apply_scheduling(&state.set)?;
 
+        install_library_logger(&levels, &identity.logger_name());
         let context = Context::from_domain_participant(discovery.participant(domain_id)?).map_err(dds("context"))?;
         let node_name = NodeName::new(identity.namespace(), identity.name())
             .map_err(|e| StartError::Name(NameError(format!("node name: {e}"))))?;
@@ -121,18 +127,21 @@ impl NodeShell {
         let mut node = context.new_node(node_name, options).map_err(dds("node"))?;
         let spinner = node.spinner().map_err(dds("spinner"))?;
         let clock = NodeClock::new(state.use_sim_time);
-        let logger = Logger::new(node.logging_handle(), identity.logger_name(), clock.clone(), threshold);
-        let mut tasks = Vec::new();
+        let logger_name = identity.logger_name();
+        let threshold = levels.level(&logger_name);
+        let logger = Logger::new(node.logging_handle(), logger_name, clock.clone(), threshold);
+        let mut tasks = vec![forward_library_logs(&logger, &runtime)];
         let spin_logger = logger.clone();
-        tasks.push(runtime.spawn(async move {
+        let spinner = Some(runtime.spawn(async move {
             if let Err(e) = spinner.spin().await {
                 spin_logger.error(&format!("spinner stopped: {e}"));
             }
         }));
 
         // /clock as rosgraph_msgs/Clock (ros2-client's own sim time uses the wrong type).
+        let (clock_package, clock_type) = CLOCK.package_and_type();
         let clock_topic = node
-            .create_topic(&Name::new("/", "clock").expect("valid"), MessageTypeName::new("rosgraph_msgs", "Clock"), &crate::qos::clock())
+            .create_topic(&Name::parse(CLOCK.name).expect("valid"), MessageTypeName::new(clock_package, clock_type), &crate::qos::clock())
             .map_err(dds("/clock topic"))?;
         let clock_sub: Subscription<Clock> =
             node.create_subscription(&clock_topic, Some(crate::qos::clock())).map_err(dds("/clock subscription"))?;
@@ -160,9 +169,48 @@ impl NodeShell {
         task.announce(&servers);
         tasks.push(runtime.spawn(task.run(servers)));
 
-        let shell = NodeShell { tasks, node, identity, domain_id, discovery, params: rx, clock, logger, rest: args.rest };
+        let shell = NodeShell {
+            tasks,
+            spinner,
+            node: Some(node),
+            identity,
+            domain_id,
+            discovery,
+            params: rx,
+            clock,
+            logger,
+            rest: args.rest,
+            _context: context,
+        };
         shell.log_startup(&scheduling);
         Ok(shell)
+    }
+
+    /// Leaves the ROS graph, announced: stops the shell's tasks and waits until they are gone
+    /// (the spinner holds the ros2-client context, which holds the participant), then drops the
+    /// node, whose context broadcasts ros_discovery_info without it, and then the participant,
+    /// which disposes its endpoints and itself to every peer before its threads stop. When this
+    /// returns the peers have been told; a process may exit right after. Dropping the shell
+    /// instead only aborts the tasks, and a process that exits before the runtime gets to drop
+    /// them leaves its node in other participants' graph until its lease runs out.
+    ///
+    /// The node's own publishers and subscriptions hold the participant only weakly: they may
+    /// outlive this (they are dead then).
+    pub async fn shutdown(mut self) {
+        for task in std::mem::take(&mut self.tasks) {
+            task.abort();
+            let _ = task.await;
+        }
+        drop(self.node.take());
+        if let Some(spinner) = self.spinner.take() {
+            let abort = spinner.abort_handle();
+            if tokio::time::timeout(Duration::from_secs(1), spinner).await.is_err() {
+                abort.abort();
+            }
+        }
+        // The node's context is the last owner of the participant: dropping it joins RustDDS's
+        // discovery and event-loop threads after they sent the disposals.
+        drop(self);
     }
 
     fn param_servers(node: &mut Node, id: &NodeIdentity, ctx: &Context) -> Result<ParamServers, StartError> {
@@ -211,10 +259,16 @@ impl NodeShell {
         let p = self.params();
         let values: Vec<String> = p.iter().map(|(spec, v)| format!("{}={v}", spec.name)).collect();
         self.logger.info(&format!(
-            "{} started on ROS_DOMAIN_ID {} (discovery range {}, use_sim_time={}); parameters: {}",
+            "{} started on ROS_DOMAIN_ID {} (discovery range {}{}, use_sim_time={}); parameters: {}",
             self.identity.fully_qualified_name(),
             self.domain_id,
             self.discovery.name(),
+            match crate::discovery::static_peers_from_env() {
+                Ok(peers) if !peers.is_empty() => {
+                    format!(", static peers {}", peers.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(";"))
+                }
+                _ => String::new(),
+            },
             self.clock.use_sim_time(),
             values.join(", ")
         ));
@@ -257,10 +311,10 @@ impl NodeShell {
     }
     /// The ros2-client node, for anything the shell does not wrap.
     pub fn node(&self) -> &Node {
-        &self.node
+        self.node.as_ref().expect("the node lives until shutdown")
     }
     pub fn node_mut(&mut self) -> &mut Node {
-        &mut self.node
+        self.node.as_mut().expect("the node lives until shutdown")
     }
 
     /// Resolves a topic name (namespace, `~`, remaps) to its fully qualified form.
@@ -273,27 +327,28 @@ impl NodeShell {
     pub fn publisher<M: Serialize>(&mut self, topic: &str, package: &str, ty: &str, qos: &QosProfile) -> Result<Publisher<M>, ShellError> {
         let name = self.identity.resolve_name(topic)?;
         let err = |reason: String| ShellError::Create { what: "publisher", topic: name.to_string(), reason };
-        let t = self.node.create_topic(&name, MessageTypeName::new(package, ty), qos).map_err(|e| err(e.to_string()))?;
-        self.node.create_publisher(&t, Some(qos.clone())).map_err(|e| err(e.to_string()))
+        let t = self.node_mut().create_topic(&name, MessageTypeName::new(package, ty), qos).map_err(|e| err(e.to_string()))?;
+        self.node_mut().create_publisher(&t, Some(qos.clone())).map_err(|e| err(e.to_string()))
     }
 
     /// A subscription on `topic` of type `package/msg/Type`.
     pub fn subscription<M: DeserializeOwned + 'static>(&mut self, topic: &str, package: &str, ty: &str, qos: &QosProfile) -> Result<Subscription<M>, ShellError> {
         let name = self.identity.resolve_name(topic)?;
         let err = |reason: String| ShellError::Create { what: "subscription", topic: name.to_string(), reason };
-        let t = self.node.create_topic(&name, MessageTypeName::new(package, ty), qos).map_err(|e| err(e.to_string()))?;
-        self.node.create_subscription(&t, Some(qos.clone())).map_err(|e| err(e.to_string()))
+        let t = self.node_mut().create_topic(&name, MessageTypeName::new(package, ty), qos).map_err(|e| err(e.to_string()))?;
+        self.node_mut().create_subscription(&t, Some(qos.clone())).map_err(|e| err(e.to_string()))
     }
 
     /// The /clock publisher a lockstep simulator uses: reliable keep-last 1, which matches both
     /// rclpy's best-effort time source and reliable subscribers.
     pub fn clock_publisher(&mut self) -> Result<Publisher<Clock>, ShellError> {
-        self.publisher("/clock", "rosgraph_msgs", "Clock", &crate::qos::reliable_depth(1))
+        let (package, ty) = CLOCK.package_and_type();
+        self.publisher(CLOCK.name, package, ty, &crate::qos::profile(CLOCK.publisher_qos))
     }
 
     async fn wait_count(&self, what: &'static str, topic: String, wanted: usize, timeout: Duration, count: impl Fn() -> usize) -> Result<(), ShellError> {
         let deadline = Instant::now() + timeout;
-        let events = self.node.status_receiver();
+        let events = self.node().status_receiver();
         loop {
             let have = count();
             if have >= wanted {
@@ -318,12 +373,12 @@ impl NodeShell {
     /// Waits until `publisher` has at least `n` matched subscriptions, or `timeout` passes.
     pub async fn wait_for_subscribers<M: Serialize>(&self, publisher: &Publisher<M>, n: usize, timeout: Duration) -> Result<(), ShellError> {
         let topic = format!("publisher {:?}", publisher.guid());
-        self.wait_count("subscriptions", topic, n, timeout, || publisher.get_subscription_count(&self.node)).await
+        self.wait_count("subscriptions", topic, n, timeout, || publisher.get_subscription_count(self.node())).await
     }
 
     /// Waits until `subscription` has at least `n` matched publishers, or `timeout` passes.
     pub async fn wait_for_publishers<M: 'static>(&self, subscription: &Subscription<M>, n: usize, timeout: Duration) -> Result<(), ShellError> {
         let topic = format!("subscription {:?}", subscription.guid());
-        self.wait_count("publishers", topic, n, timeout, || subscription.get_publisher_count(&self.node)).await
+        self.wait_count("publishers", topic, n, timeout, || subscription.get_publisher_count(self.node())).await
     }
 }

@@ -3,22 +3,20 @@
 
 use std::path::{Path, PathBuf};
 
-use feed_bag::{BagError, BagOptions, BagWriter, QosProfile, TopicId, TopicInfo};
+use feed_bag::{BagError, BagOptions, BagWriter, TopicId, TopicInfo};
 use feed_controller::messages::controller_state_msg;
 use feed_msgs::builtin_interfaces::Time;
-use feed_msgs::msg::{ControllerState, DriveCommand, ReferenceProfile};
+use feed_msgs::msg::{DriveCommand, ReferenceProfile};
 use feed_msgs::rosgraph_msgs::Clock;
-use feed_msgs::sensor_msgs::JointState;
 use feed_msgs::std_msgs::Header;
+use feed_msgs::topics::{self, Topic};
 use feed_msgs::RosMessage;
 
 use crate::{SimSetup, StepRecord};
 
-/// The joint name on feed/joint_states.
-pub const JOINT_NAME: &str = "feed_joint";
-
-fn topic<M: RosMessage>(name: &str) -> TopicInfo {
-    TopicInfo::for_type::<M>(name, QosProfile::default())
+/// A topic of the interface in the root namespace, as a lockstep run's recorder describes it.
+fn topic<M: RosMessage>(t: &Topic<M>) -> TopicInfo {
+    TopicInfo::for_topic(t, "/")
 }
 
 /// Writes a feed_sim run as a bag.
@@ -28,7 +26,6 @@ pub struct SimRecorder {
     command: TopicId,
     controller_state: TopicId,
     clock: TopicId,
-    adaptation_enabled: bool,
     cycle: u64,
     buffer: Vec<u8>,
 }
@@ -37,11 +34,11 @@ impl SimRecorder {
     /// Creates the bag and writes the reference profile the run follows (at t = 0).
     pub fn create(dir: &Path, setup: &SimSetup) -> Result<SimRecorder, BagError> {
         let mut writer = BagWriter::create(dir, BagOptions::default())?;
-        let reference_profile = writer.add_topic(topic::<ReferenceProfile>("/feed/reference_profile"))?;
-        let joint_states = writer.add_topic(topic::<JointState>("/feed/joint_states"))?;
-        let command = writer.add_topic(topic::<DriveCommand>("/feed/command"))?;
-        let controller_state = writer.add_topic(topic::<ControllerState>("/feed/controller_state"))?;
-        let clock = writer.add_topic(topic::<Clock>("/clock"))?;
+        let reference_profile = writer.add_topic(topic(&topics::REFERENCE_PROFILE))?;
+        let joint_states = writer.add_topic(topic(&topics::JOINT_STATES))?;
+        let command = writer.add_topic(topic(&topics::COMMAND))?;
+        let controller_state = writer.add_topic(topic(&topics::CONTROLLER_STATE))?;
+        let clock = writer.add_topic(topic(&topics::CLOCK))?;
         let r = &setup.reference;
         let profile = ReferenceProfile {
             header: Header::default(),
@@ -59,7 +56,6 @@ impl SimRecorder {
             command,
             controller_state,
             clock,
-            adaptation_enabled: setup.controller_params.bool("mrac.adaptation_enabled"),
             cycle: 0,
             buffer: Vec::with_capacity(512),
         })
@@ -76,18 +72,12 @@ impl SimRecorder {
     pub fn record(&mut self, step: &StepRecord) -> Result<(), BagError> {
         let stamp = Time::from_nanos(step.stamp_ns);
         let t = step.stamp_ns as u64;
-        let header = Header { stamp, frame_id: String::new() };
-        let joint = JointState {
-            header: header.clone(),
-            name: vec![JOINT_NAME.to_string()],
-            position: vec![step.measured_m],
-            velocity: vec![],
-            effort: vec![],
-        };
+        let joint = topics::feed_joint_state(stamp, step.measured_m);
         self.put(self.joint_states, t, &joint)?;
+        let header = joint.header;
         let command = DriveCommand { header, voltage: step.output.command_v };
         self.put(self.command, t, &command)?;
-        let state = controller_state_msg(stamp, &step.output, self.cycle, self.adaptation_enabled);
+        let state = controller_state_msg(stamp, &step.output, self.cycle);
         self.put(self.controller_state, t, &state)?;
         let next = (step.plant_after.time_s * 1e9).round() as i64;
         self.put(self.clock, next as u64, &Clock { clock: Time::from_nanos(next) })?;

@@ -5,6 +5,7 @@
 //! trajectory to the last bit.
 
 pub mod bag;
+pub mod precision;
 pub mod setup;
 pub mod summary;
 
@@ -12,7 +13,7 @@ use feed_controller::params::ControllerConfig;
 use feed_controller::supervisor::{ControllerOutput, Supervisor};
 use feed_plant_sim::{Plant, PlantConfig, PlantState};
 
-pub use setup::{parse_reference_yaml, ScheduledChange, SetupError, SimArgs, SimSetup, CONTROLLER_NODE, PLANT_NODE};
+pub use setup::{parse_cycle_yaml, parse_reference_yaml, ScheduledChange, SetupError, SimArgs, SimSetup, CONTROLLER_NODE, PLANT_NODE};
 pub use summary::Summary;
 
 /// Nanoseconds in one loop period: time is kept in integer nanoseconds, as header stamps are, so
@@ -31,6 +32,8 @@ pub struct StepRecord {
     pub output: ControllerOutput,
     /// The plant after the period under `output.command_v`.
     pub plant_after: PlantState,
+    /// The drill cycle's phase after this cycle (none without a cycle).
+    pub cycle_phase: Option<feed_controller::drill::Phase>,
 }
 
 /// The loop: supervisor + plant + the schedule of parameter changes.
@@ -49,9 +52,12 @@ impl ClosedLoop {
         let plant_config = plant_config(&setup.plant_params)?;
         let mut supervisor = Supervisor::new(&controller)
             .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?;
-        supervisor
-            .set_profile(&setup.reference)
-            .map_err(|e| SetupError::Reference(e.to_string()))?;
+        // A cycle takes over from the held first position; otherwise the profile runs.
+        if setup.cycle.is_none() {
+            supervisor
+                .set_profile(&setup.reference)
+                .map_err(|e| SetupError::Reference(e.to_string()))?;
+        }
         let plant = Plant::new(&plant_config).map_err(|e| SetupError::Config { node: PLANT_NODE, reason: e.to_string() })?;
         Ok(ClosedLoop {
             supervisor,
@@ -65,6 +71,10 @@ impl ClosedLoop {
 
     pub fn supervisor(&self) -> &Supervisor {
         &self.supervisor
+    }
+    /// For acting between two cycles (a goal, a cancel), as a node's callbacks do.
+    pub fn supervisor_mut(&mut self) -> &mut Supervisor {
+        &mut self.supervisor
     }
     pub fn plant(&self) -> &Plant {
         &self.plant
@@ -109,7 +119,8 @@ impl ClosedLoop {
         let output = self.supervisor.update(time_s, self.period_ns as f64 * 1e-9, measured_m);
         let plant_after = self.plant.step(output.command_v);
         self.step += 1;
-        StepRecord { stamp_ns, measured_m, output, plant_after }
+        let cycle_phase = self.supervisor.cycle().map(|c| c.phase());
+        StepRecord { stamp_ns, measured_m, output, plant_after, cycle_phase }
     }
 }
 
@@ -132,25 +143,44 @@ pub struct SimRun {
     pub summary: Summary,
 }
 
-/// Runs `setup` for its duration, calling `on_step` after every cycle (recording, progress).
+/// Runs `setup` for its duration (with a cycle: until the cycle's result, at most the duration),
+/// calling `on_step` after every cycle (recording, progress).
 pub fn run(setup: &SimSetup, mut on_step: impl FnMut(&StepRecord)) -> Result<SimRun, SetupError> {
     let started = std::time::Instant::now();
     let mut sim = ClosedLoop::new(setup)?;
     let steps = sim.steps_for(setup.duration_s);
     let theta_len = feed_controller::params::MracStructure::from_name(setup.controller_params.str("mrac.structure"))
         .map_or(0, |s| s.theta_len());
-    let limit_v = setup.plant_params.f64("saturation_v");
-    let mut series = feed_report::Series::with_capacity(steps as usize, theta_len, limit_v)
+    let limit_v = setup.plant_params.f64(feed_model::params::COMMAND_LIMIT_V.name);
+    let capacity = if setup.cycle.is_some() { steps.min(sim.steps_for(60.0)) } else { steps };
+    let mut series = feed_report::Series::with_capacity(capacity as usize, theta_len, limit_v)
         .map_err(|e| SetupError::Config { node: PLANT_NODE, reason: e.to_string() })?;
     let mut last = None;
-    for _ in 0..steps {
+    let mut cycle_result = None;
+    let mut done = 0;
+    for k in 0..steps {
         let record = sim.step();
         let time_s = stamp_seconds(record.stamp_ns);
         // The series is pushed in time order with finite times: push cannot fail here.
         let _ = series.note_controller(time_s, record.output.controller.name());
+        let _ = series.note_drill_phase(time_s, record.output.drill_phase.map_or("", |p| p.name()));
         let _ = series.push(summary::sample_of(time_s, &record.output));
         on_step(&record);
         last = Some(record.output);
+        done = k + 1;
+        if let Some(goal) = &setup.cycle {
+            // The goal arrives after a measurement (it is validated against it): the first, or
+            // the one of --cycle-after (a DDS run's goal arrives after whichever sample it does).
+            if k == sim.steps_for(setup.cycle_after_s) {
+                sim.supervisor_mut().start_cycle(goal).map_err(|e| SetupError::Cycle(format!("goal rejected: {e}")))?;
+            } else if let Some(result) = sim.supervisor_mut().take_cycle_result() {
+                cycle_result = Some(result);
+                break;
+            }
+        }
+    }
+    if setup.cycle.is_some() && cycle_result.is_none() {
+        return Err(SetupError::Cycle(format!("the cycle did not end within {} s (--duration)", setup.duration_s)));
     }
     let metrics = feed_report::Metrics::compute(&series, feed_report::DEFAULT_WINDOW_S)
         .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?;
@@ -159,14 +189,15 @@ pub fn run(setup: &SimSetup, mut on_step: impl FnMut(&StepRecord)) -> Result<Sim
         controller: last.controller.name().to_string(),
         mrac_structure: last.structure.name().to_string(),
         rate_hz: setup.plant_params.f64("rate_hz"),
-        duration_s: setup.duration_s,
-        steps,
+        duration_s: if setup.cycle.is_some() { done as f64 * sim.period_ns() as f64 * 1e-9 } else { setup.duration_s },
+        steps: done,
         metrics,
         end: summary::EndState {
             reference_m: last.reference_m,
             position_m: last.position_m,
             tracking_error_m: last.tracking_error_m,
         },
+        cycle: cycle_result.as_ref().map(feed_controller::messages::drill_result),
         wall_time_s: started.elapsed().as_secs_f64(),
     };
     Ok(SimRun { series, summary })

@@ -26,7 +26,17 @@ struct Cli {
     /// "{waveform: sine, amplitude: 0.05, frequency: 2.0}" (the default: the paper's experiment).
     #[arg(long, value_name = "YAML")]
     reference: Option<String>,
-    /// Simulated time [s] (default 20).
+    /// Run one drill cycle, the goal as `ros2 action send_goal` takes it, e.g.
+    /// "{surface_position: 0.02, depth: 0.01, feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0}";
+    /// the run ends with the cycle and the summary gets a `cycle` object with its result.
+    #[arg(long, value_name = "YAML")]
+    cycle: Option<String>,
+    /// With --cycle: the goal arrives after the sample of this simulated time (default 0, the
+    /// first sample), as a node's goal arrives between two cycles: the controller's log says
+    /// after which sample it accepted a goal, so feed_sim can rerun a DDS lockstep cycle exactly.
+    #[arg(long, value_name = "SECONDS")]
+    cycle_after: Option<f64>,
+    /// Simulated time [s] (default 20; with --cycle the most the cycle may take, default 600).
     #[arg(long, value_name = "SECONDS")]
     duration: Option<f64>,
     /// Write the summary JSON here.
@@ -48,6 +58,8 @@ fn main() -> ExitCode {
         at: cli.at,
         reference_yaml: cli.reference,
         duration_s: cli.duration,
+        cycle_yaml: cli.cycle,
+        cycle_after_s: cli.cycle_after,
     };
     let setup = match SimSetup::from_args(&args) {
         Ok(s) => s,

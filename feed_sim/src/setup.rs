@@ -1,9 +1,11 @@
 //! What a run is made of: both nodes' parameter sets (from the same params files the nodes read,
 //! then `--set` overrides), the reference profile (the YAML a user gives `ros2 topic pub`), the
-//! duration and any scheduled parameter changes.
+//! duration and any scheduled parameter changes; or a drill cycle (the goal YAML `ros2 action
+//! send_goal` takes), which then replaces the reference and ends the run when it ends.
 
 use std::path::PathBuf;
 
+use feed_controller::drill::DrillGoal;
 use feed_controller::params::ControllerConfig;
 use feed_controller::reference::ReferenceProfile;
 use feed_params::{parse_params_yaml_for, ParamSet, Value};
@@ -26,6 +28,8 @@ pub enum SetupError {
     At { arg: String, reason: String },
     #[error("--reference: {0}")]
     Reference(String),
+    #[error("--cycle: {0}")]
+    Cycle(String),
     #[error("--duration must be a finite number of seconds > 0, got {0}")]
     Duration(f64),
     #[error("invalid {node} configuration: {reason}")]
@@ -48,9 +52,17 @@ pub struct SimSetup {
     pub controller_params: ParamSet,
     pub plant_params: ParamSet,
     pub reference: ReferenceProfile,
+    /// Simulated time; with a cycle, the most it may take.
     pub duration_s: f64,
     pub changes: Vec<ScheduledChange>,
+    /// A drill cycle, its goal arriving after the sample of `cycle_after_s` (the reference holds
+    /// the measured position until then).
+    pub cycle: Option<DrillGoal>,
+    pub cycle_after_s: f64,
 }
+
+/// With `--cycle` and no `--duration`: the most simulated time a cycle may take [s].
+pub const CYCLE_DURATION_LIMIT_S: f64 = 600.0;
 
 /// The command line's inputs, before validation.
 #[derive(Clone, Debug, Default)]
@@ -60,6 +72,41 @@ pub struct SimArgs {
     pub at: Vec<String>,
     pub reference_yaml: Option<String>,
     pub duration_s: Option<f64>,
+    /// `--cycle`: the DrillCycle goal as `ros2 action send_goal` takes it.
+    pub cycle_yaml: Option<String>,
+    /// `--cycle-after`: the goal arrives after the sample of this time [s] (default 0: the first).
+    pub cycle_after_s: Option<f64>,
+}
+
+/// The fields of a `feed_msgs/action/DrillCycle` goal as `ros2 action send_goal` takes them;
+/// absent fields are 0 (the goal's defaults), unknown fields are refused.
+#[derive(Debug, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct DrillGoalYaml {
+    surface_position: f64,
+    depth: f64,
+    feed_rate: f64,
+    approach_clearance: f64,
+    rapid_velocity: f64,
+    dwell_time: f64,
+    retract_position: f64,
+    peck_depth: f64,
+}
+
+/// Parses a drill goal, e.g. `{surface_position: 0.02, depth: 0.01, feed_rate: 0.002, dwell_time: 0.2}`
+/// (validated when the cycle starts, against the configuration and the axis' position).
+pub fn parse_cycle_yaml(text: &str) -> Result<DrillGoal, SetupError> {
+    let y: DrillGoalYaml = serde_yaml_ng::from_str(text).map_err(|e| SetupError::Cycle(e.to_string()))?;
+    Ok(DrillGoal {
+        surface_position_m: y.surface_position,
+        depth_m: y.depth,
+        feed_rate_m_s: y.feed_rate,
+        approach_clearance_m: y.approach_clearance,
+        rapid_velocity_m_s: y.rapid_velocity,
+        dwell_time_s: y.dwell_time,
+        retract_position_m: y.retract_position,
+        peck_depth_m: y.peck_depth,
+    })
 }
 
 /// The fields of a `feed_msgs/msg/ReferenceProfile` as `ros2 topic pub` takes them; absent fields
@@ -67,7 +114,7 @@ pub struct SimArgs {
 #[derive(Debug, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct ReferenceYaml {
-    header: Option<serde_yaml::Value>,
+    header: Option<serde_yaml_ng::Value>,
     waveform: Option<String>,
     amplitude: f64,
     frequency: f64,
@@ -78,7 +125,7 @@ struct ReferenceYaml {
 
 /// Parses the reference as `ros2 topic pub` would, e.g. `{waveform: sine, amplitude: 0.05, frequency: 2.0}`.
 pub fn parse_reference_yaml(text: &str) -> Result<ReferenceProfile, SetupError> {
-    let y: ReferenceYaml = serde_yaml::from_str(text).map_err(|e| SetupError::Reference(e.to_string()))?;
+    let y: ReferenceYaml = serde_yaml_ng::from_str(text).map_err(|e| SetupError::Reference(e.to_string()))?;
     let _ = y.header;
     ReferenceProfile::from_fields(
         y.waveform.as_deref().unwrap_or("hold"),
@@ -101,9 +148,7 @@ fn parse_assignment(arg: &str) -> Result<(&'static str, String, Value), String> 
     let (key, text) = arg.split_once('=').ok_or("expected NODE.NAME=VALUE")?;
     let (node, name) = key.split_once('.').ok_or("expected NODE.NAME=VALUE")?;
     let node = node_of(node).ok_or_else(|| format!("unknown node '{node}': use {CONTROLLER_NODE} or {PLANT_NODE}"))?;
-    let yaml: serde_yaml::Value =
-        serde_yaml::from_str(text).unwrap_or_else(|_| serde_yaml::Value::String(text.to_string()));
-    let value = feed_params::yaml_to_value(&yaml)?;
+    let value = feed_params::parse_param_text(text)?.into_value()?;
     Ok((node, name.to_string(), value))
 }
 
@@ -159,23 +204,26 @@ impl SimSetup {
         }
 
         // --reference, else the node's own reference.* parameters, else the paper's sine.
+        let controller = ControllerConfig::from_params(&controller_params)
+            .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?;
         let reference = match &args.reference_yaml {
             Some(text) => parse_reference_yaml(text)?,
-            None => feed_controller::params::initial_profile(&controller_params, &ControllerConfig::from_params(&controller_params)
-                .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?
-                .stroke)
-            .map_err(|e| SetupError::Reference(e.to_string()))?
-            .unwrap_or(ReferenceProfile::PAPER_SINE),
+            None => feed_controller::params::initial_profile(&controller_params, &controller.stroke, &controller.limits)
+                .map_err(|e| SetupError::Reference(e.to_string()))?
+                .unwrap_or(ReferenceProfile::PAPER_SINE),
         };
-        let duration_s = args.duration_s.unwrap_or(20.0);
+        let cycle = args.cycle_yaml.as_deref().map(parse_cycle_yaml).transpose()?;
+        let default_duration_s = if cycle.is_some() { CYCLE_DURATION_LIMIT_S } else { 20.0 };
+        let duration_s = args.duration_s.unwrap_or(default_duration_s);
         if !(duration_s.is_finite() && duration_s > 0.0) {
             return Err(SetupError::Duration(duration_s));
         }
-        let stroke = feed_controller::params::ControllerConfig::from_params(&controller_params)
-            .map_err(|e| SetupError::Config { node: CONTROLLER_NODE, reason: e.to_string() })?
-            .stroke;
-        reference.validate(&stroke).map_err(|e| SetupError::Reference(e.to_string()))?;
-        Ok(SimSetup { controller_params, plant_params, reference, duration_s, changes })
+        reference.validate(&controller.stroke, &controller.limits).map_err(|e| SetupError::Reference(e.to_string()))?;
+        let cycle_after_s = args.cycle_after_s.unwrap_or(0.0);
+        if !(cycle_after_s.is_finite() && cycle_after_s >= 0.0) {
+            return Err(SetupError::Cycle(format!("--cycle-after {cycle_after_s}: a time >= 0 s")));
+        }
+        Ok(SimSetup { controller_params, plant_params, reference, duration_s: duration_s + cycle_after_s, changes, cycle, cycle_after_s })
     }
 }
 
@@ -197,6 +245,15 @@ mod tests {
         assert_eq!(r, ReferenceProfile::PAPER_SINE);
         assert!(parse_reference_yaml("{waveform: square}").unwrap_err().to_string().contains("square"));
         assert!(parse_reference_yaml("{amplitud: 1}").unwrap_err().to_string().contains("unknown field"));
+    }
+
+    #[test]
+    fn cycle_yaml_as_ros2_action_send_goal_takes_it() {
+        let g = parse_cycle_yaml("{surface_position: 0.02, depth: 0.01, feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0}").unwrap();
+        assert_eq!((g.surface_position_m, g.depth_m, g.feed_rate_m_s, g.dwell_time_s, g.peck_depth_m), (0.02, 0.01, 0.002, 0.2, 0.0));
+        assert!(parse_cycle_yaml("{depht: 0.01}").unwrap_err().to_string().contains("unknown field"));
+        let s = SimSetup::from_args(&SimArgs { cycle_yaml: Some("{depth: 0.01, feed_rate: 0.002}".into()), ..SimArgs::default() }).unwrap();
+        assert_eq!(s.duration_s, CYCLE_DURATION_LIMIT_S);
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! The summary of a run: INTERFACE.md's `--summary` JSON (the metrics come from feed_report, the
 //! same code `feed_report BAG` runs, so a bag of the run reproduces them exactly).
 
+use feed_msgs::action::DrillCycleResult;
 use feed_controller::supervisor::ControllerOutput;
 use feed_report::{Metrics, Sample, MAX_THETA};
 use serde::Serialize;
@@ -19,6 +20,9 @@ pub struct Summary {
     /// Where the run ended: the last cycle's reference, position and r − y.
     #[serde(rename = "final")]
     pub end: EndState,
+    /// With `--cycle`: the action's result message, field for field (SI).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycle: Option<DrillCycleResult>,
     pub wall_time_s: f64,
 }
 
@@ -52,7 +56,7 @@ pub fn sample_of(time_s: f64, out: &ControllerOutput) -> Sample {
 impl Summary {
     /// The human table (mm), printed after every run.
     pub fn table(&self) -> String {
-        format!(
+        let mut text = format!(
             "feed_sim: {} (mrac structure {}), {} Hz, {:.3} s, {} steps, {:.1} ms wall time\n{}",
             self.controller,
             self.mrac_structure,
@@ -61,6 +65,18 @@ impl Summary {
             self.steps,
             self.wall_time_s * 1e3,
             self.metrics
-        )
+        );
+        if let Some(c) = &self.cycle {
+            let outcome = if c.success { "succeeded".to_string() } else { c.message.clone() };
+            text.push_str(&format!(
+                "drill cycle: {outcome}\n  depth reached {:.4} mm (error {:+.4} mm), max overshoot {:.4} mm, feed-rate ripple {:.4} mm/s, cycle time {:.3} s\n",
+                c.depth_reached * 1e3,
+                c.depth_error * 1e3,
+                c.max_overshoot * 1e3,
+                c.feed_rate_ripple * 1e3,
+                c.cycle_time
+            ));
+        }
+        text
     }
 }

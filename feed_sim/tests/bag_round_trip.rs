@@ -19,7 +19,7 @@ fn metrics_from_the_bag_equal_feed_sims_own() {
     let sim = run(&setup, |step| recorder.record(step).unwrap()).unwrap();
     recorder.finish().unwrap();
 
-    let from_bag = feed_report::bag::series_from_bag(&dir, None, setup.plant_params.f64("saturation_v")).unwrap();
+    let from_bag = feed_report::bag::series_from_bag(&dir, None, setup.plant_params.f64("command_limit_v")).unwrap();
     assert_eq!(from_bag.series.len(), sim.series.len());
     let replayed = feed_report::Metrics::compute(&from_bag.series, feed_report::DEFAULT_WINDOW_S).unwrap();
     let mut own = serde_json::to_value(&sim.summary.metrics).unwrap();

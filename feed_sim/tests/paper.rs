@@ -25,22 +25,39 @@ fn pole_placement_with_observer_tracks_the_sine_to_4_83_mm() {
     let s = summary(&NO_FRICTION, 20.0);
     assert_eq!(s.controller, "pole_placement");
     assert_eq!(s.steps, 20_000);
-    let peak_mm = s.metrics.tracking_error_m.peak_last_2s * 1e3;
-    assert!((peak_mm - 4.83).abs() <= 0.05, "PP tracking error peak {peak_mm} mm");
+    // The designed loop T(s) = φ(0)/φ(s) tracks A sin ωt with the error amplitude A·|1 − φ(0)/φ(jω)|
+    // (errata: 4.83 mm); sampling and the 1 µm quantum move it by less than one quantum.
+    let poles = feed_controller::params::ControllerConfig::paper_defaults().pole_placement.poles;
+    let c = feed_controller::design::characteristic_polynomial::<3>("poles", &poles).unwrap();
+    let jw = feed_controller::design::Complex::new(0.0, 4.0 * std::f64::consts::PI);
+    let expected_m = 0.05 * (1.0 - c[0] / (jw * jw * jw + jw * jw * c[2] + jw * c[1] + c[0])).norm();
+    assert!((expected_m - 4.83e-3).abs() < 5e-6, "{expected_m}");
+    let peak_m = s.metrics.tracking_error_m.peak_last_2s;
+    assert!((peak_m - expected_m).abs() <= 1e-6, "PP tracking error peak {peak_m} m, expected {expected_m} m");
     assert!(s.metrics.model_error_m.is_none(), "pole placement has no reference model");
 }
 
 #[test]
 fn mrac_follows_its_reference_model_to_a_hundredth_of_a_millimetre() {
-    for structure in ["paper", "relative_degree_3"] {
+    // r − y of anything that follows its reference model W at 2 Hz is 50·|1 − W(j4π)|: M(s) for the
+    // paper scheme (errata: 3.459 mm), M(s)·1000/(s+1000) for relative degree 3 (errata: 4.087 mm).
+    let defaults = feed_controller::params::ControllerConfig::paper_defaults();
+    let w = 4.0 * std::f64::consts::PI;
+    let expected = [
+        ("paper", 0.05 * (1.0 - defaults.mrac_paper.reference_model_response(w)).norm(), 3.459e-3),
+        ("relative_degree_3", 0.05 * (1.0 - defaults.mrac_rd3.reference_model_response(w)).norm(), 4.087e-3),
+    ];
+    for (structure, expected_m, errata_m) in expected {
+        assert!((expected_m - errata_m).abs() < 5e-7, "{structure}: 50·|1 − W(j4π)| = {expected_m} m");
         let c = format!("feed_controller.mrac.structure={structure}");
         let s = summary(&[NO_FRICTION[0], NO_FRICTION[1], "feed_controller.controller=mrac", &c], 20.0);
         let model = s.metrics.model_error_m.expect("MRAC reports a model error");
         assert!(model.peak_last_2s <= 1e-5, "{structure}: model error peak {} m", model.peak_last_2s);
-        // r − y of anything that follows M(s) at 2 Hz is 50·|1 − M(j4π)| = 3.46 mm; relative degree 3
-        // follows M(s)·1000/(s+1000), a little more lag.
-        let tracking_mm = s.metrics.tracking_error_m.peak_last_2s * 1e3;
-        assert!((3.3..4.2).contains(&tracking_mm), "{structure}: tracking {tracking_mm} mm");
+        // |r − y| and |r − ym| differ by at most |y − ym|; one 1 µm quantum covers the quantised y,
+        // the sampled peak and the model's discretisation.
+        let tracking_m = s.metrics.tracking_error_m.peak_last_2s;
+        let band_m = model.peak_last_2s + 1e-6;
+        assert!((tracking_m - expected_m).abs() <= band_m, "{structure}: tracking {tracking_m} m, expected {expected_m} ± {band_m} m");
     }
 }
 
@@ -100,4 +117,17 @@ fn a_scheduled_switch_to_mrac_is_bumpless() {
     assert!(jump <= 3.0 * typical + 1e-3, "jump {jump} V against a normal step of {typical} V");
     assert_eq!(sim.summary.controller, "mrac");
     assert_eq!(sim.series.segments().len(), 2);
+}
+
+#[test]
+fn the_readme_convergence_times_from_theta_zero_are_reproduced() {
+    // Regression values, not independent figures: the README's results table (the last time the
+    // model error is ≥ 0.1 mm, friction off, θ(0) = 0). The property behind them, convergence with
+    // an envelope that shrinks every period, is checked in the laws' own tests.
+    for (structure, readme_s) in [("paper", 1.60), ("relative_degree_3", 2.73)] {
+        let c = format!("feed_controller.mrac.structure={structure}");
+        let sets = [NO_FRICTION[0], NO_FRICTION[1], "feed_controller.controller=mrac", &c, "feed_controller.mrac.rd3.warm_start_from_model=false"];
+        let model = summary(&sets, 20.0).metrics.model_error_m.expect("MRAC reports a model error");
+        assert!((model.last_above_1e_4_s - readme_s).abs() <= 0.005, "{structure}: {} s, README {readme_s} s", model.last_above_1e_4_s);
+    }
 }

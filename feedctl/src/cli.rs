@@ -5,6 +5,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 const AFTER_HELP: &str = "\
 Environment:
   ROS_DOMAIN_ID   DDS domain (0-101, 215-232; default 0)
+  ROS_AUTOMATIC_DISCOVERY_RANGE  SUBNET (default) or LOCALHOST
+  ROS_STATIC_PEERS  semicolon-separated hosts to discover by unicast (where multicast is blocked)
 
 Exit codes:
   0  ok
@@ -18,6 +20,7 @@ Examples:
   feedctl param set controller mrac
   feedctl param get /feed_plant_sim mode
   feedctl echo state --count 3 --json
+  feedctl drill \"{surface_position: 0.02, depth: 0.01, feed_rate: 0.002, dwell_time: 0.2}\"
   feedctl status";
 
 /// Drive and inspect the feed axis nodes over DDS, from a machine without ROS.
@@ -68,6 +71,9 @@ pub enum Command {
     Param(ParamCommand),
     /// Print messages of feed/controller_state or feed/joint_states (like `ros2 topic echo`).
     Echo(EchoArgs),
+    /// Run one drilling cycle on feed/drill_cycle (like `ros2 action send_goal --feedback`):
+    /// progress lines, then the result; Ctrl-C cancels (the axis retracts).
+    Drill(DrillArgs),
     /// Nodes up, loop rate, latency, missed cycles, active controller, recent warnings.
     Status {
         /// Seconds to sample feed/controller_state and /rosout after the first state arrives.
@@ -152,6 +158,20 @@ pub struct EchoArgs {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub count: Option<u64>,
     /// One JSON object per line instead of YAML documents (NaN and infinities print as null).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct DrillArgs {
+    /// The goal as `ros2 action send_goal` takes it, e.g. "{surface_position: 0.02, depth: 0.01,
+    /// feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0}" (SI units; fields left out are 0).
+    #[arg(value_name = "GOAL")]
+    pub goal: String,
+    /// Seconds between progress lines within a phase (each phase change prints one too).
+    #[arg(long, default_value_t = 0.5, value_name = "S", value_parser = positive_seconds)]
+    pub every: f64,
+    /// Print the result as one JSON object (with the status and the latencies) instead of YAML.
     #[arg(long)]
     pub json: bool,
 }

@@ -8,8 +8,9 @@ use crate::stats::{loop_stats, LoopStats};
 use crate::value::{describe_block, get_line, parse_value};
 use feed_msgs::msg::{ControllerState, ReferenceProfile};
 use feed_msgs::rcl_interfaces::Log;
-use feed_msgs::sensor_msgs::JointState;
 use feed_msgs::std_msgs::Float64;
+use feed_msgs::topics::{self, Topic};
+use feed_msgs::RosMessage;
 use futures::StreamExt;
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces as rcl;
@@ -19,12 +20,6 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::time::{Duration, Instant};
-
-pub const REFERENCE_TOPIC: &str = "feed/reference_profile";
-pub const SETPOINT_TOPIC: &str = "feed/setpoint";
-pub const STATE_TOPIC: &str = "feed/controller_state";
-pub const JOINT_TOPIC: &str = "feed/joint_states";
-pub const COMMAND_TOPIC: &str = "feed/command";
 
 /// Best-effort, keep-last `depth`: matches reliable and best-effort publishers alike.
 fn sampling_qos(depth: usize) -> QosProfile {
@@ -99,16 +94,16 @@ fn options(names: &[&str]) -> String {
 
 pub async fn reference(s: &mut Session, a: &ReferenceArgs) -> Result<()> {
     let msg = reference_message(a)?;
-    let topic = s.resolve(REFERENCE_TOPIC)?;
-    let w = s.writer::<ReferenceProfile>(REFERENCE_TOPIC, "feed_msgs", "ReferenceProfile", &feed_ros::qos::reliable())?;
+    let topic = s.resolve(topics::REFERENCE_PROFILE.name)?;
+    let w = s.writer_on(&topics::REFERENCE_PROFILE)?;
     let text = format!("published {} on {topic}: {}\n", msg.waveform, serde_json::to_string(&msg).unwrap_or_default());
     s.publish_one(&w, &topic, msg).await?;
     out(&text)
 }
 
 pub async fn setpoint(s: &mut Session, position: f64) -> Result<()> {
-    let topic = s.resolve(SETPOINT_TOPIC)?;
-    let w = s.writer::<Float64>(SETPOINT_TOPIC, "std_msgs", "Float64", &feed_ros::qos::reliable())?;
+    let topic = s.resolve(topics::SETPOINT.name)?;
+    let w = s.writer_on(&topics::SETPOINT)?;
     s.publish_one(&w, &topic, Float64 { data: position }).await?;
     out(&format!("published data: {position} on {topic}\n"))
 }
@@ -240,7 +235,7 @@ pub async fn param(s: &mut Session, cmd: &ParamCommand) -> Result<()> {
 
 /// One message as `ros2 topic echo` prints it: a YAML document ended by `---`.
 pub fn yaml_document<M: Serialize>(m: &M) -> String {
-    let body = serde_yaml::to_string(m).unwrap_or_else(|e| format!("# cannot print: {e}\n"));
+    let body = serde_yaml_ng::to_string(m).unwrap_or_else(|e| format!("# cannot print: {e}\n"));
     format!("{body}---\n")
 }
 
@@ -251,12 +246,12 @@ pub fn json_line<M: Serialize>(m: &M) -> String {
     s
 }
 
-async fn echo_topic<M>(s: &mut Session, topic: &str, package: &str, ty: &str, a: &EchoArgs) -> Result<()>
+async fn echo_topic<M>(s: &mut Session, topic: &Topic<M>, a: &EchoArgs) -> Result<()>
 where
-    M: Serialize + serde::de::DeserializeOwned + 'static,
+    M: RosMessage + 'static,
 {
-    let resolved = s.resolve(topic)?;
-    let sub = s.subscription::<M>(topic, package, ty, &sampling_qos(100))?;
+    let resolved = s.resolve(topic.name)?;
+    let sub = s.subscription_on(topic, &sampling_qos(100))?;
     let stream = sub.async_stream();
     futures::pin_mut!(stream);
     let mut n = 0u64;
@@ -283,8 +278,8 @@ where
 
 pub async fn echo(s: &mut Session, a: &EchoArgs) -> Result<()> {
     match a.topic {
-        EchoTopic::State => echo_topic::<ControllerState>(s, STATE_TOPIC, "feed_msgs", "ControllerState", a).await,
-        EchoTopic::JointStates => echo_topic::<JointState>(s, JOINT_TOPIC, "sensor_msgs", "JointState", a).await,
+        EchoTopic::State => echo_topic(s, &topics::CONTROLLER_STATE, a).await,
+        EchoTopic::JointStates => echo_topic(s, &topics::JOINT_STATES, a).await,
     }
 }
 
@@ -348,7 +343,7 @@ impl StatusReport {
             o += &format!("  {t}: {c}\n");
         }
         match &self.stats {
-            None => o += "controller: no feed/controller_state received\n",
+            None => o += &format!("controller: no {} received\n", topics::CONTROLLER_STATE.name),
             Some(st) => {
                 o += &format!("controller: {} (mrac.structure {})\n", st.controller, st.mrac_structure);
                 let rate = st.loop_rate_hz.map_or("n/a".to_string(), |r| format!("{r:.1} Hz"));
@@ -384,10 +379,9 @@ impl StatusReport {
 }
 
 pub async fn status(s: &mut Session, window: Duration) -> Result<()> {
-    let state_topic = s.resolve(STATE_TOPIC)?;
-    let states = s.subscription::<ControllerState>(STATE_TOPIC, "feed_msgs", "ControllerState", &sampling_qos(2000))?;
-    let rosout_qos = feed_ros::qos::reliable_depth(1000);
-    let rosout = s.subscription::<Log>("/rosout", "rcl_interfaces", "Log", &rosout_qos)?;
+    let state_topic = s.resolve(topics::CONTROLLER_STATE.name)?;
+    let states = s.subscription_on(&topics::CONTROLLER_STATE, &sampling_qos(2000))?;
+    let rosout = s.subscription_on(&topics::ROSOUT, &feed_ros::qos::profile(topics::ROSOUT.subscriber_qos))?;
     let mut discovery = s.discovery_reader()?;
 
     let state_stream = states.async_stream();
@@ -455,7 +449,7 @@ pub async fn status(s: &mut Session, window: Duration) -> Result<()> {
     nodes.dedup();
 
     let mut publishers = Vec::new();
-    for t in [STATE_TOPIC, JOINT_TOPIC, COMMAND_TOPIC] {
+    for t in [topics::CONTROLLER_STATE.name, topics::JOINT_STATES.name, topics::COMMAND.name] {
         let r = s.resolve(t)?;
         let c = s.publisher_count(&r);
         publishers.push((r, c));

@@ -6,6 +6,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod drill;
 pub mod error;
 pub mod session;
 pub mod stats;
@@ -49,8 +50,14 @@ pub fn run(argv: impl IntoIterator<Item = std::ffi::OsString>) -> i32 {
 
 async fn execute(cli: &Cli) -> Result<(), Error> {
     // Check what needs no DDS first, so usage errors never wait.
-    if let Command::Reference(a) = &cli.command {
-        commands::reference_message(a)?;
+    match &cli.command {
+        Command::Reference(a) => {
+            commands::reference_message(a)?;
+        }
+        Command::Drill(a) => {
+            drill::parse_goal(&a.goal)?;
+        }
+        _ => {}
     }
     let mut s = session::Session::open(&cli.namespace, Duration::from_secs_f64(cli.timeout))?;
     match &cli.command {
@@ -58,6 +65,7 @@ async fn execute(cli: &Cli) -> Result<(), Error> {
         Command::Setpoint { position } => commands::setpoint(&mut s, *position).await,
         Command::Param(p) => commands::param(&mut s, p).await,
         Command::Echo(a) => commands::echo(&mut s, a).await,
+        Command::Drill(a) => drill::drill(&mut s, a).await,
         Command::Status { window } => commands::status(&mut s, Duration::from_secs_f64(*window)).await,
     }
 }

@@ -2,6 +2,8 @@
 //! background, resolves names against `--namespace`, and waits for peers with the timeout.
 
 use crate::error::{Error, Result};
+use feed_msgs::topics::Topic;
+use feed_msgs::RosMessage;
 use feed_ros::NodeIdentity;
 use ros2_client::entities_info::ParticipantEntitiesInfo;
 use ros2_client::{Context, MessageTypeName, Node, NodeName, NodeOptions, QosProfile, Subscription};
@@ -70,6 +72,18 @@ impl Session {
         let dp = self.ctx.domain_participant();
         let publisher = dp.create_publisher(&policies).map_err(Error::dds("publisher"))?;
         publisher.create_datawriter_no_key_cdr::<M>(&topic, Some(policies)).map_err(Error::dds("writer"))
+    }
+
+    /// A writer on one of the interface's topics, with the QoS its publisher offers.
+    pub fn writer_on<M: RosMessage>(&mut self, topic: &Topic<M>) -> Result<Writer<M>> {
+        let (package, ty) = topic.package_and_type();
+        self.writer(topic.name, package, ty, &feed_ros::qos::profile(topic.publisher_qos))
+    }
+
+    /// A subscription on one of the interface's topics, with a QoS of feedctl's choosing.
+    pub fn subscription_on<M: RosMessage + 'static>(&mut self, topic: &Topic<M>, qos: &QosProfile) -> Result<Subscription<M>> {
+        let (package, ty) = topic.package_and_type();
+        self.subscription(topic.name, package, ty, qos)
     }
 
     pub fn subscription<M: DeserializeOwned + 'static>(&mut self, name: &str, package: &str, ty: &str, qos: &QosProfile) -> Result<Subscription<M>> {

@@ -2,42 +2,21 @@
 //! and parameter values printed the way `ros2 param get` prints them.
 
 use ros2_client::ParameterValue;
-use serde_yaml::Value as Yaml;
+use feed_params::YamlParam;
 
-/// Parses VALUE as YAML: `1000` → integer, `1000.0` / `1e3` / `.inf` → double, `true` → bool,
-/// a list of numbers (`[1, 2]`, `[0.5, 1]`) → double array, a list of booleans → bool array, a
-/// list of strings → string array; anything else (text, mixed lists, maps) → the text as a string.
-/// Integers outside i64 are strings, as YAML's own integer type is. An empty list is a double array.
+/// Parses VALUE as `ros2 param set` does, by the workspace's one YAML typing
+/// ([`feed_params::parse_param_text`]); what that refuses (text that only looks like YAML, mixed
+/// lists, maps, null, integers beyond i64) is sent as the text itself, a string.
 pub fn parse_value(text: &str) -> ParameterValue {
-    let as_string = || ParameterValue::String(text.to_string());
-    let Ok(y) = serde_yaml::from_str::<Yaml>(text) else { return as_string() };
-    match y {
-        Yaml::Bool(b) => ParameterValue::Boolean(b),
-        Yaml::Number(n) => {
-            if let Some(i) = n.as_i64() {
-                ParameterValue::Integer(i)
-            } else if n.is_f64() {
-                ParameterValue::Double(n.as_f64().unwrap_or(f64::NAN))
-            } else {
-                as_string() // u64 beyond i64
-            }
-        }
-        Yaml::String(s) => ParameterValue::String(s),
-        Yaml::Sequence(items) => {
-            if items.is_empty() {
-                return ParameterValue::DoubleArray(vec![]);
-            }
-            if let Some(b) = items.iter().map(Yaml::as_bool).collect::<Option<Vec<_>>>() {
-                ParameterValue::BooleanArray(b)
-            } else if let Some(d) = items.iter().map(|v| match v { Yaml::Number(n) => n.as_f64(), _ => None }).collect::<Option<Vec<_>>>() {
-                ParameterValue::DoubleArray(d)
-            } else if let Some(s) = items.iter().map(|v| v.as_str().map(str::to_string)).collect::<Option<Vec<_>>>() {
-                ParameterValue::StringArray(s)
-            } else {
-                as_string()
-            }
-        }
-        Yaml::Null | Yaml::Mapping(_) | Yaml::Tagged(_) => as_string(),
+    match feed_params::parse_param_text(text) {
+        Ok(YamlParam::Bool(b)) => ParameterValue::Boolean(b),
+        Ok(YamlParam::Integer(i)) => ParameterValue::Integer(i),
+        Ok(YamlParam::Double(d)) => ParameterValue::Double(d),
+        Ok(YamlParam::String(s)) => ParameterValue::String(s),
+        Ok(YamlParam::BoolArray(b)) => ParameterValue::BooleanArray(b),
+        Ok(YamlParam::DoubleArray(d)) => ParameterValue::DoubleArray(d),
+        Ok(YamlParam::StringArray(s)) => ParameterValue::StringArray(s),
+        Err(_) => ParameterValue::String(text.to_string()),
     }
 }
 

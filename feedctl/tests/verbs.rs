@@ -144,7 +144,9 @@ async fn param_verbs_against_the_shell_demo_node() {
     ok(&d);
     assert!(d.stdout.starts_with("Parameter name: rate_hz\n  Type: double\n  Description: loop rate [Hz]\n"), "{d:?}");
     assert!(d.stdout.contains("    Read only: true\n"), "{d:?}");
-    assert!(d.stdout.contains("    Min value: 0.0\n    Max value: 10000.0\n"), "{d:?}");
+    // (0, 10000] is open at 0: no range a tool would read as allowing 0, the exact rule instead.
+    assert!(!d.stdout.contains("Min value"), "{d:?}");
+    assert!(d.stdout.contains("    Additional constraints: (0.0, 10000.0]: strictly greater than 0.0 and at most 10000.0\n"), "{d:?}");
     let d = feedctl_async(D, &["param", "describe", "/shell_demo", "filter.taps"]).await;
     assert!(d.stdout.contains("  Type: integer\n") && d.stdout.contains("    Read only: false\n") && d.stdout.contains("    Min value: 1\n    Max value: 64\n"), "{d:?}");
 
@@ -209,7 +211,7 @@ async fn echo_state_yaml_and_json() {
     assert_eq!(docs.len(), 3, "{r:?}");
     assert_eq!(r.stdout.matches("---\n").count(), 3);
     for d in &docs {
-        let v: serde_yaml::Value = serde_yaml::from_str(d).unwrap();
+        let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(d).unwrap();
         assert_eq!(v["controller"].as_str(), Some("mrac"), "{d}");
         assert!(v["model_error"].as_f64().unwrap().is_nan(), "{d}");
         assert_eq!(v["theta"][1].as_f64(), Some(-1.0));

@@ -1,15 +1,13 @@
 # The paper's design ("Dynamic control for the feed system of a robotic drilling end-effector"),
 # in ROS 2 params-file format. Used by feed_sim by default and by launch_scripts/demo.sh.
-# Numbers are design inputs (poles, model), never results: gains are computed from them at start-up.
+# Numbers are design inputs (poles, reference model), never results: gains are computed from them at
+# start-up. The plant model (Eq. 4, Gv(s) = 7021589.65 / (s^2 + 67.3 s + 35284.37) mm/s per V, and the
+# +-10 V drive) is both nodes' default, written once in feed_model; override model.gain_m_per_v_s3
+# [m/(V s^3), SI], model.a1, model.a0, command_limit_v in either section to change it.
 feed_controller:
   ros__parameters:
     controller: pole_placement
     rate_hz: 1000.0
-    # Identified speed loop Gv(s) = gain / (s^2 + a1 s + a0), mm/s per V (Eq. 4); position = Gv(s)/s.
-    model:
-      gain: 7021589.65
-      a1: 67.3
-      a0: 35284.37
     # Section 2.1: dominant pair -150 ± 157.35j (overshoot <= 5 %), third pole -750.
     pole_placement:
       poles_real: [-150.0, -150.0, -750.0]
@@ -27,10 +25,6 @@ feed_controller:
 feed_plant_sim:
   ros__parameters:
     rate_hz: 1000.0
-    model:
-      gain: 7021589.65
-      a1: 67.3
-      a0: 35284.37
     # Eq. 3 friction, input-referred (the paper gives no numbers; a plausible set).
     friction:
       coulomb: 0.2

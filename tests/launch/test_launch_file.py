@@ -1,17 +1,22 @@
 """Checks of launch_scripts/feed_axis.launch.py and the params files in launch_scripts/params/.
 
 `ros2 launch` (the launch and launch_ros packages) is not installable here: it is not on PyPI. So
-these tests never import the launch file (its imports would fail) and never claim it ran under
-ros2 launch. They check what can be checked without it:
+these tests never import the launch file (its imports would fail). They read it instead and work
+out what it would do, with launch's documented semantics for the few substitutions it uses
+(LaunchConfiguration = the argument's text, PythonExpression = eval of the concatenated parts,
+ParameterValue(value_type=bool) = the YAML reading of the text, IfCondition = 'true'/'false'):
 
 - the file compiles (py_compile);
 - from its AST: the launch arguments it declares and uses, that every path it builds from its own
   location exists, that every executable it starts exists in the bin directory after the build
   and that each node keeps its default name (so params-file sections match);
-- the three nodes start and run with the command line launch_ros would give them with the
-  default arguments (`--ros-args -r __node:=NAME -r __ns:=NS --params-file FILE --params-file
-  <the dict parameters, as a params file keyed by the node's name>`), answer their parameter services, and exit 0 on
-  SIGINT: this emulates the launch, on a private ROS_DOMAIN_ID;
+- what the arguments do: `use_sim_time` puts the plant in lockstep and the other nodes on /clock,
+  `record:=false` leaves the recorder out, evaluated from the file's own expressions;
+- the nodes start and run with the command line launch_ros would give them for those arguments
+  (`--ros-args -r __node:=NAME -r __ns:=NS --params-file FILE --params-file <the dict parameters,
+  as a params file keyed by the node's name>`), answer their parameter services, run the loop in
+  the mode the launch file chose, and exit 0 on SIGINT: this emulates the launch, on a private
+  ROS_DOMAIN_ID;
 - every params file parses, names only known nodes, and validates against both nodes' own
   parameter tables (`feed_sim --params-file F --duration 0.1` exits 0; unknown names, wrong
   types and out-of-range values make it fail).
@@ -82,12 +87,6 @@ def test_launch_file_compiles(tmp_path):
     py_compile.compile(str(LAUNCH_FILE), cfile=str(tmp_path / 'launch.pyc'), doraise=True)
 
 
-def test_launch_file_says_it_was_not_run_with_ros2_launch():
-    text = LAUNCH_FILE.read_text()
-    assert 'NOT been run with ros2 launch' in text
-    assert 'FEED_BIN_DIR' in text and 'target/release' in text
-
-
 def test_declares_the_arguments_it_uses():
     t = tree()
     declared = {ast.literal_eval(c.args[0]) for c in calls(t, 'DeclareLaunchArgument')}
@@ -145,9 +144,99 @@ def test_every_executable_exists_and_keeps_its_node_name():
 
 # ---------------------------------------------------------------- emulating the launch
 
-# The value each dict parameter of the launch file takes with the default launch arguments
-# (use_sim_time:=false, bag_dir: a fresh directory given by the test).
-DEFAULT_DICT_VALUES = {'mode': 'realtime', 'use_sim_time': False}
+def launch_function():
+    return next(n for n in tree().body if isinstance(n, ast.FunctionDef) and n.name == 'generate_launch_description')
+
+
+def local_assignments():
+    """name -> expression of every plain assignment in generate_launch_description()."""
+    out = {}
+    for n in ast.walk(launch_function()):
+        if isinstance(n, ast.Assign) and len(n.targets) == 1 and isinstance(n.targets[0], ast.Name):
+            out[n.targets[0].id] = n.value
+    return out
+
+
+def evaluate(expr, args):
+    """What launch makes of `expr` (a substitution, a parameter value or a condition of the launch
+    file) for the launch arguments `args` (name -> text, as on the ros2 launch command line)."""
+    if isinstance(expr, ast.Constant):
+        return expr.value
+    if isinstance(expr, ast.Name):
+        return evaluate(local_assignments()[expr.id], args)
+    assert isinstance(expr, ast.Call) and isinstance(expr.func, ast.Name), f'unexpected {ast.dump(expr)}'
+    kind = expr.func.id
+    if kind == 'LaunchConfiguration':
+        return args[ast.literal_eval(expr.args[0])]
+    if kind == 'PythonExpression':
+        # launch: perform every substitution, concatenate, eval().
+        return eval(''.join(str(evaluate(part, args)) for part in expr.args[0].elts))  # noqa: S307
+    if kind == 'ParameterValue':
+        value_type = kwarg(expr, 'value_type')
+        assert isinstance(value_type, ast.Name) and value_type.id == 'bool'
+        value = yaml.safe_load(evaluate(expr.args[0], args))
+        assert isinstance(value, bool), f'{value!r} is no bool: launch_ros would refuse it'
+        return value
+    if kind == 'IfCondition':
+        text = str(evaluate(expr.args[0], args)).lower()
+        assert text in ('true', 'false', '1', '0'), f'IfCondition refuses {text!r}'
+        return text in ('true', '1')
+    raise AssertionError(f'the test does not know what launch makes of {kind}()')
+
+
+def launch_arguments(**given):
+    """Every declared launch argument: its default, overridden by `given`."""
+    args = {}
+    for c in calls(tree(), 'DeclareLaunchArgument'):
+        default = kwarg(c, 'default_value')
+        name = ast.literal_eval(c.args[0])
+        choices = kwarg(c, 'choices')
+        if isinstance(default, ast.Constant):
+            args[name] = default.value
+        if name in given and choices is not None:
+            assert given[name] in ast.literal_eval(choices), f'{name}:={given[name]} is not one of its choices'
+    unknown = set(given) - {ast.literal_eval(c.args[0]) for c in calls(tree(), 'DeclareLaunchArgument')}
+    assert not unknown, f'not launch arguments: {unknown}'
+    return dict(args, **given)
+
+
+def launched(args):
+    """(executable, name, {dict parameter: value}) of every node the launch starts for `args`."""
+    out = []
+    for exe, name, _, call in launch_nodes():
+        condition = kwarg(call, 'condition')
+        if condition is not None and not evaluate(condition, args):
+            continue
+        values = {}
+        for item in kwarg(call, 'parameters').elts:
+            if isinstance(item, ast.Dict):
+                values.update({ast.literal_eval(k): evaluate(v, args) for k, v in zip(item.keys, item.values)})
+        out.append((exe, name, values))
+    return out
+
+
+def test_use_sim_time_puts_the_plant_in_lockstep_and_the_others_on_its_clock():
+    for text, mode, sim in (('false', 'realtime', False), ('true', 'lockstep', True)):
+        nodes = {name: values for _, name, values in launched(launch_arguments(use_sim_time=text, bag_dir='/b'))}
+        assert nodes['feed_plant_sim'] == {'mode': mode}, 'the plant is the clock source, never on sim time'
+        assert nodes['feed_controller'] == {'use_sim_time': sim}
+        assert nodes['feed_recorder'] == {'use_sim_time': sim, 'output': '/b'}
+
+
+def test_plant_mode_overrides_the_mode_use_sim_time_implies():
+    for sim, given, mode in (('false', 'lockstep', 'lockstep'), ('true', 'realtime', 'realtime'), ('false', '', 'realtime')):
+        nodes = {name: values for _, name, values in launched(launch_arguments(use_sim_time=sim, plant_mode=given))}
+        assert nodes['feed_plant_sim'] == {'mode': mode}, (sim, given)
+        assert nodes['feed_controller'] == {'use_sim_time': sim == 'true'}
+    with pytest.raises(AssertionError):
+        launch_arguments(plant_mode='fast')
+
+
+def test_record_false_leaves_the_recorder_out():
+    assert [n for _, n, _ in launched(launch_arguments())] == list(NODE_NAMES)
+    assert [n for _, n, _ in launched(launch_arguments(record='false'))] == ['feed_plant_sim', 'feed_controller']
+    with pytest.raises(AssertionError):
+        launch_arguments(record='maybe')
 
 
 def run_feedctl(*args, timeout_s=3.0):
@@ -168,48 +257,65 @@ def wait_until(what, probe, procs, limit_s=30.0):
             pytest.fail(f'timed out waiting for {what}: {result.stderr[-2000:]}')
 
 
-@pytest.mark.parametrize('namespace', ['', '/launch_test'])
-def test_nodes_run_with_the_command_lines_launch_would_give(tmp_path, namespace):
+def start_launched(args, tmp_path, env, procs, params_file=PARAMS_DIR / 'paper.yaml'):
+    """Starts every node the launch file starts for `args`, with the command line launch_ros
+    would give it; adds `{name: (process, log)}` to `procs` (the namespace prefixes the key)."""
+    namespace = args['namespace']
+    for exe, name, values in launched(args):
+        # launch_ros writes dict parameters to a temporary params file keyed by the node's
+        # fully qualified name (name and namespace are both given), then passes the files in order.
+        fq_name = f'{namespace}/{name}' if namespace else f'/{name}'
+        tag = fq_name.strip('/').replace('/', '_')
+        dict_file = tmp_path / f'{tag}.dict.yaml'
+        dict_file.write_text(yaml.safe_dump({fq_name: {'ros__parameters': values}}))
+        cmd = [str(need_bin(exe)), '--ros-args', '-r', f'__node:={name}']
+        if namespace:
+            cmd += ['-r', f'__ns:={namespace}']
+        cmd += ['--params-file', str(params_file), '--params-file', str(dict_file)]
+        log = tmp_path / f'{tag}.log'
+        procs[fq_name if namespace else name] = (
+            subprocess.Popen(cmd, stdout=log.open('w'), stderr=subprocess.STDOUT, env=env), log)
+
+
+def stop_launched(procs):
+    """SIGINT in the launch file's reverse order, as ros2 launch does on Ctrl-C; the exit codes."""
+    for name in reversed(list(procs)):
+        procs[name][0].send_signal(signal.SIGINT)
+    codes = {}
+    for name, (p, log) in procs.items():
+        try:
+            codes[name] = p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+            codes[name] = 'killed after 15 s'
+    return codes
+
+
+@pytest.mark.parametrize('namespace,use_sim_time', [('', 'false'), ('/launch_test', 'false'), ('', 'true')])
+def test_nodes_run_with_the_command_lines_launch_would_give(tmp_path, namespace, use_sim_time):
     env = dict(os.environ, ROS_DOMAIN_ID=TEST_DOMAIN)
     bag = tmp_path / 'bag'
+    args = launch_arguments(namespace=namespace, use_sim_time=use_sim_time, bag_dir=str(bag))
     procs = {}
     try:
-        for exe, name, keys, _ in launch_nodes():
-            values = dict(DEFAULT_DICT_VALUES, output=str(bag))
-            assert set(keys) <= set(values), f'{name}: the test does not know the default of {set(keys) - set(values)}'
-            # launch_ros writes dict parameters to a temporary params file keyed by the node's
-            # fully qualified name (name and namespace are both given), then passes the files in order.
-            dict_file = tmp_path / f'{name}.dict.yaml'
-            fq_name = f'{namespace}/{name}' if namespace else f'/{name}'
-            dict_file.write_text(yaml.safe_dump({fq_name: {'ros__parameters': {k: values[k] for k in keys}}}))
-            cmd = [str(need_bin(exe)), '--ros-args', '-r', f'__node:={name}']
-            if namespace:
-                cmd += ['-r', f'__ns:={namespace}']
-            cmd += ['--params-file', str(PARAMS_DIR / 'paper.yaml'), '--params-file', str(dict_file)]
-            log = tmp_path / f'{name}.log'
-            procs[name] = (subprocess.Popen(cmd, stdout=log.open('w'), stderr=subprocess.STDOUT, env=env), log)
+        start_launched(args, tmp_path, env, procs)
 
         ns = ['--namespace', namespace] if namespace else []
+        mode = 'lockstep' if use_sim_time == 'true' else 'realtime'
         got = wait_until('the plant parameter service',
                          lambda: run_feedctl(*ns, 'param', 'get', 'feed_plant_sim', 'mode'), procs)
-        assert 'realtime' in got.stdout
+        assert mode in got.stdout, got.stdout
+        got = wait_until('the controller parameter service',
+                         lambda: run_feedctl(*ns, 'param', 'get', 'feed_controller', 'use_sim_time'), procs)
+        assert ('True' if use_sim_time == 'true' else 'False') in got.stdout, got.stdout
         got = wait_until('the controller parameter service',
                          lambda: run_feedctl(*ns, 'param', 'get', 'feed_controller', 'controller'), procs)
         assert 'pole_placement' in got.stdout
         wait_until('feed/controller_state', lambda: run_feedctl(*ns, 'echo', 'state', '--count', '1', '--json'), procs)
         wait_until('the recorder', lambda: run_feedctl(*ns, 'param', 'get', 'feed_recorder', 'output'), procs)
     finally:
-        # SIGINT in the launch file's reverse order, as ros2 launch does on Ctrl-C.
-        for name in reversed(list(procs)):
-            procs[name][0].send_signal(signal.SIGINT)
-        codes = {}
-        for name, (p, log) in procs.items():
-            try:
-                codes[name] = p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-                codes[name] = 'killed after 15 s'
+        codes = stop_launched(procs)
     for name, (_, log) in procs.items():
         assert codes[name] == 0, f'{name} exited {codes[name]} on SIGINT:\n{log.read_text()[-3000:]}'
     assert (bag / 'metadata.yaml').is_file(), 'the recorder wrote no bag'

@@ -27,6 +27,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from builtin_interfaces.msg import Time
+from feed_msgs.action import DrillCycle
 from feed_msgs.msg import ControllerState, DriveCommand, ReferenceProfile
 from rcl_interfaces.msg import Log, Parameter, ParameterEvent, ParameterValue
 from rosgraph_msgs.msg import Clock
@@ -65,8 +66,9 @@ def tool_fails(cdr_tool, cmd, type_name, stdin):
 
 
 def type_name(msg):
-    mod = type(msg).__module__.split(".")[0]
-    return f"{mod}/msg/{type(msg).__name__}"
+    """`pkg/msg/Type`, or `pkg/action/Name_Goal` for an action's goal, result and feedback."""
+    pkg, kind = type(msg).__module__.split(".")[:2]
+    return f"{pkg}/{kind}/{type(msg).__name__}"
 
 
 def to_plain(msg):
@@ -102,10 +104,20 @@ CASES = {
         model_error=-5e-5, command=10.0, command_unsaturated=12.75, saturated=True,
         theta=[1.5, -2.25, 3e-7, 4.0e3], rho=0.875, adaptation_enabled=True,
         measurement_timed_out=False, rejected_references=3, cycle=2**40 + 7,
-        compute_time=2.5e-6, loop_latency=3.1e-4),
+        compute_time=2.5e-6, loop_latency=3.1e-4, drill_phase="peck_retract"),
     "JointState": JointState(
         header=header("j"), name=["feed_joint", "spindle"], position=[0.0123, -1.0],
         velocity=[0.5], effort=[]),
+    "DrillCycle.Goal": DrillCycle.Goal(
+        surface_position=0.02, depth=0.01, feed_rate=0.002, approach_clearance=0.0015,
+        rapid_velocity=0.05, dwell_time=0.2, retract_position=-0.001, peck_depth=0.0025),
+    "DrillCycle.Result": DrillCycle.Result(
+        success=False, message="aborted: thrust estimate 3.2 V beyond drill.max_thrust_v = 3 V ✓",
+        depth_reached=0.00998, depth_error=-2e-5, max_overshoot=1.5e-5, feed_rate_ripple=3e-4,
+        cycle_time=7.125),
+    "DrillCycle.Feedback": DrillCycle.Feedback(
+        phase="peck_return", position=0.0251, depth_remaining=0.0049, tracking_error=-1.25e-6,
+        feed_rate=0.0019, thrust_estimate=1.5),
     "Float64": Float64(data=-1234.5678e-9),
     "Clock": Clock(clock=stamp(42, 999_999_999)),
     "Log": Log(stamp=stamp(5, 6), level=Log.WARN, name="feed_controller", msg="saturated ✓",
@@ -236,9 +248,11 @@ def test_rust_rejects_bad_header_and_trailing_garbage(cdr_tool):
 
 
 def generated_json(type_name):
-    pkg, _, name = type_name.split("/")
+    pkg, kind, name = type_name.split("/")
+    if kind == "action":  # one .json per .action file, with the hashes of all its types
+        name = name.rsplit("_", 1)[0]
     for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        p = pathlib.Path(prefix) / "share" / pkg / "msg" / f"{name}.json"
+        p = pathlib.Path(prefix) / "share" / pkg / kind / f"{name}.json"
         if p.is_file():
             return json.loads(p.read_text())
     raise AssertionError(f"no rosidl-generated {name}.json for {pkg} on AMENT_PREFIX_PATH (source build/env.sh)")
@@ -261,10 +275,14 @@ def test_schema_decodes_with_independent_reader(cdr_tool, name):
     from mcap_ros2._dynamic import generate_dynamic
     msg = CASES[name]
     tn = type_name(msg)
-    pkg, _, t = tn.split("/")
+    pkg, kind, t = tn.split("/")
     schema = tool(cdr_tool, "schema", tn)
-    assert schema.startswith(
-        (ROOT / "feed_msgs" / "msg" / f"{t}.msg").read_text() if pkg == "feed_msgs" else "")
+    if pkg == "feed_msgs" and kind == "msg":
+        assert schema.startswith((ROOT / "feed_msgs" / "msg" / f"{t}.msg").read_text())
+    elif kind == "action":  # the goal, result or feedback section of the .action file
+        name, section = t.rsplit("_", 1)
+        text = (ROOT / "feed_msgs" / "action" / f"{name}.action").read_text()
+        assert schema == text.split("---\n")[["Goal", "Result", "Feedback"].index(section)]
     decoders = generate_dynamic(f"{pkg}/{t}", schema)
     decoded = decoders[f"{pkg}/{t}"](serialize_message(msg))
     def plain(v):

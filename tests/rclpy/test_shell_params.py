@@ -22,6 +22,8 @@ from rclpy.parameter_client import AsyncParameterClient
 from rcl_interfaces.msg import Log, ParameterEvent, ParameterType
 from std_msgs.msg import Float64
 
+from peer_support import probe_node, wait_future
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 DOMAIN = 47
 TIMEOUT = 20.0
@@ -60,25 +62,15 @@ def demo():
 
 @pytest.fixture(scope="module")
 def node(demo):
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=DOMAIN)
-    n = rclpy.create_node("shell_test_client", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(n)
-    n.test_executor = executor
-    yield n
-    n.destroy_node()
-    rclpy.shutdown(context=context)
+    yield from probe_node("shell_test_client", DOMAIN)
 
 
 def wait(node, future, what):
-    node.test_executor.spin_until_future_complete(future, timeout_sec=TIMEOUT)
-    assert future.done(), f"{what}: no answer within {TIMEOUT} s"
-    return future.result()
+    return wait_future(node, future, what, TIMEOUT)
 
 
-def spin_until(node, condition, what):
-    deadline = time.monotonic() + TIMEOUT
+def spin_until(node, condition, what, timeout=TIMEOUT):
+    deadline = time.monotonic() + timeout
     while not condition():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
         node.test_executor.spin_once(timeout_sec=0.05)
@@ -108,7 +100,9 @@ def test_describe_shows_descriptions_and_ranges(node, client):
     assert gain.type == ParameterType.PARAMETER_DOUBLE and not gain.read_only
     assert (gain.floating_point_range[0].from_value, gain.floating_point_range[0].to_value) == (0.0, 10.0)
     assert rate.read_only and rate.description == "loop rate [Hz]"
-    assert rate.floating_point_range[0].to_value == 10000.0
+    # (0, 10000] is open at 0: no inclusive FloatingPointRange, the exact rule in words
+    assert not rate.floating_point_range
+    assert rate.additional_constraints == "(0.0, 10000.0]: strictly greater than 0.0 and at most 10000.0"
     assert (taps.integer_range[0].from_value, taps.integer_range[0].to_value) == (1, 64)
     assert mode.additional_constraints == "one of echo, hold"
 
@@ -162,3 +156,33 @@ def test_float64_both_ways_with_default_qos(node, client):
         pub.publish(Float64(data=1.5))
         node.test_executor.spin_once(timeout_sec=0.1)
     assert received[0] == 4.5
+
+
+def test_64kb_joint_state_both_ways(node, client):
+    """A sample of 64 KB crosses rclpy -> ros2-client (Fast DDS fragments it) and back (RustDDS
+    fragments it): the demo echoes feed/joints_in to feed/joints_out unchanged."""
+    from sensor_msgs.msg import JointState
+    count = 64 * 1024 // 24  # three float64 arrays of this length: 64 KB
+    sent = JointState(name=["feed_joint"], position=[i * 1e-6 for i in range(count)],
+                      velocity=[-i * 1e-6 for i in range(count)], effort=[float(i) for i in range(count)])
+    sent.header.frame_id = "large"
+    received = []
+    pub = node.create_publisher(JointState, "feed/joints_in", 10)
+    node.create_subscription(JointState, "feed/joints_out", received.append, 10)
+    spin_until(node, lambda: pub.get_subscription_count() > 0 and node.count_publishers("/feed/joints_out") > 0,
+               "the node's feed/joints_in subscription and feed/joints_out publisher")
+    # Matching is seen per side: the demo's feed/joints_out writer may not have matched our reader
+    # yet when its echo goes out (a volatile sample before the match is nobody's). Re-send until
+    # the echo is back; every copy is the same sample.
+    for _ in range(10):
+        pub.publish(sent)
+        try:
+            spin_until(node, lambda: received, "the 64 KB JointState back on feed/joints_out", timeout=2.0)
+            break
+        except AssertionError:
+            continue
+    assert received, "the 64 KB JointState never came back on feed/joints_out (10 tries, 2 s each)"
+    back = received[0]
+    assert back.header.frame_id == "large" and list(back.name) == ["feed_joint"]
+    assert list(back.position) == list(sent.position)
+    assert list(back.velocity) == list(sent.velocity) and list(back.effort) == list(sent.effort)

@@ -1,29 +1,41 @@
 //! `feed_bag info BAG` and `feed_bag repair BAG`: inspect and fix bags without ROS installed.
+use clap::{Parser, Subcommand};
 use feed_bag::{repair, BagReader};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: feed_bag info BAG\n       feed_bag repair BAG\n\
-BAG is a bag directory or a .mcap file.";
+#[derive(Parser, Debug)]
+#[command(name = "feed_bag", version, about = "Inspect and repair rosbag2 MCAP bags without ROS")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Files, duration, message counts and topics, as `ros2 bag info` prints them.
+    Info {
+        /// A bag directory or a .mcap file.
+        bag: PathBuf,
+    },
+    /// Rewrite torn files (a killed recorder) into valid, indexed ones and regenerate metadata.yaml.
+    Repair {
+        /// A bag directory or a .mcap file.
+        bag: PathBuf,
+    },
+}
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let (cmd, bag) = match args.as_slice() {
-        [c, b] if c == "info" || c == "repair" => (c.as_str(), Path::new(b)),
-        [h] if h == "-h" || h == "--help" => {
-            println!("{USAGE}");
-            return ExitCode::SUCCESS;
-        }
-        _ => {
-            eprintln!("{USAGE}");
-            return ExitCode::from(2);
-        }
+    // Usage errors exit 2, --help 0 (clap's convention, as before).
+    let cli = Cli::parse();
+    let (name, result) = match &cli.command {
+        Command::Info { bag } => ("info", info(bag)),
+        Command::Repair { bag } => ("repair", run_repair(bag)),
     };
-    let result = if cmd == "info" { info(bag) } else { run_repair(bag) };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("feed_bag {cmd}: {e}");
+            eprintln!("feed_bag {name}: {e}");
             ExitCode::FAILURE
         }
     }

@@ -5,19 +5,24 @@
 //! so `A − B·K` has the requested eigenvalues; observer gains `Ḡ` make `Ā11 − Ḡ·Ā21` have the
 //! requested observer eigenvalues.
 //!
-//! - [`plant`]: the paper's plant `G(s) = b0/(s² + a1 s + a0) · 1/s` in state space (Eq. 6).
+//! - [`plant`]: the paper's plant `G(s) = b0/(s² + a1 s + a0) · 1/s` ([`feed_model`]'s, in mm).
 //! - [`placement`]: controllability, characteristic polynomials of pole sets, Ackermann's formula,
 //!   the reference gain for zero steady-state error.
 //! - [`observer`]: the reduced-order observer of Section 2.2 (Eq. 9–16).
+//! - [`extended_observer`]: beyond the paper: the extended-state observer and integral-action gains.
 //! - [`discrete`]: the matrix exponential, zero- and first-order-hold discretisation (re-exported
 //!   from `feed_lti`).
 
 pub mod discrete;
+pub mod extended_observer;
 pub mod observer;
 pub mod placement;
 pub mod plant;
 
+/// Poles are complex numbers, as python-control takes them.
+pub use nalgebra::Complex;
 pub use discrete::{c2d_foh, c2d_zoh, expm, LtiError};
+pub use extended_observer::{extended_state_observer, integral_gains, ExtendedObserver};
 pub use observer::{observer_gains, ReducedObserver};
 pub use placement::{
     acker, characteristic_polynomial, controllability_matrix, controllability_rank, reference_gain,
@@ -31,8 +36,8 @@ pub enum DesignError {
     NotControllable { rank: usize },
     #[error("the measured output does not observe the hidden states: observability rank {rank}, it needs full rank")]
     NotObservable { rank: usize },
-    #[error("{what}: expected {expected} poles, got {got} real parts and {got_imag} imaginary parts")]
-    PoleCount { what: &'static str, expected: usize, got: usize, got_imag: usize },
+    #[error("{what}: expected {expected} poles, got {got}")]
+    PoleCount { what: &'static str, expected: usize, got: usize },
     #[error("{what}: the pole {re}{im:+}j has no complex-conjugate partner; complex poles must come in conjugate pairs")]
     NotConjugate { what: &'static str, re: f64, im: f64 },
     #[error("{what} must be finite, got {value}")]
@@ -41,6 +46,9 @@ pub enum DesignError {
     Zero { what: &'static str },
     #[error("{what} is singular, the design cannot be completed")]
     Singular { what: &'static str },
+    /// The plant model is outside its parameter rows' ranges.
+    #[error(transparent)]
+    Model(#[from] feed_model::ModelError),
     /// The matrix exponential or a discretisation failed (bad sample period, non-finite matrix).
     #[error(transparent)]
     Lti(#[from] LtiError),

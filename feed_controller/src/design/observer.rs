@@ -10,7 +10,7 @@
 //! x̂1 = w + Ḡ·y,    x̂ = T·[x̂1; y]                                   (Eq. 16)
 //! ```
 
-use nalgebra::{Matrix2, Matrix3, Matrix3x2, RowVector2, Vector2, Vector3};
+use nalgebra::{Complex, Matrix2, Matrix3, Matrix3x2, RowVector2, Vector2, Vector3};
 
 use super::placement::{acker, numerical_rank};
 use super::{DesignError, StateSpace3};
@@ -44,7 +44,7 @@ pub struct ReducedObserver {
 }
 
 /// Designs the reduced-order observer for `plant` (measured output `y = C·x`, one output) with
-/// observer poles `re[i] + j·im[i]` (two poles, a conjugate pair or two real ones), using the
+/// observer poles `poles` (two: a conjugate pair or two real ones), using the
 /// paper's transformation `T⁻¹ = [D; C]`, `D` = [`PAPER_D`].
 ///
 /// Sign convention: `eig(Ā11 − Ḡ·Ā21) = poles`. The gains come from Ackermann's formula on the
@@ -55,10 +55,11 @@ pub struct ReducedObserver {
 ///
 /// ```
 /// use feed_controller::design::{observer_gains, PlantModel};
-/// let obs = observer_gains(&PlantModel::PAPER.state_space(), &[-200.0, -200.0], &[0.0, 0.0]).unwrap();
+/// use nalgebra::Complex;
+/// let obs = observer_gains(&PlantModel::PAPER.state_space(), &[Complex::from(-200.0); 2]).unwrap();
 /// assert!((obs.g[0] + 17675.08).abs() < 1e-6 && (obs.g[1] - 332.7).abs() < 1e-9);
 /// ```
-pub fn observer_gains(plant: &StateSpace3, re: &[f64], im: &[f64]) -> Result<ReducedObserver, DesignError> {
+pub fn observer_gains(plant: &StateSpace3, poles: &[Complex<f64>]) -> Result<ReducedObserver, DesignError> {
     let t_inv = Matrix3::from_rows(&[
         PAPER_D[0].into(),
         PAPER_D[1].into(),
@@ -81,7 +82,7 @@ pub fn observer_gains(plant: &StateSpace3, re: &[f64], im: &[f64]) -> Result<Red
     if rank < 2 {
         return Err(DesignError::NotObservable { rank });
     }
-    let g: Vector2<f64> = acker(&a11.transpose(), &a21.transpose(), re, im)
+    let g: Vector2<f64> = acker(&a11.transpose(), &a21.transpose(), poles)
         .map_err(|e| match e {
             DesignError::NotControllable { rank } => DesignError::NotObservable { rank },
             other => other,

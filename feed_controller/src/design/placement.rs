@@ -1,7 +1,8 @@
 //! State-feedback pole placement: controllability, characteristic polynomials, Ackermann's formula
 //! and the reference gain (Section 2.1).
 
-use nalgebra::{SMatrix, SVector};
+use feed_lti::SquareDim;
+use nalgebra::{Complex, Const, SMatrix, SVector};
 
 use super::{finite, DesignError};
 
@@ -19,75 +20,40 @@ pub fn controllability_matrix<const N: usize>(
     wc
 }
 
-/// Numerical rank of a square matrix, by Gaussian elimination with full pivoting after scaling
-/// every column to unit length (the plant's columns span eleven decades, a plain absolute tolerance
-/// would call it rank-deficient). A pivot below `N·ε` of the largest is counted as zero.
-pub fn numerical_rank<const N: usize>(m: &SMatrix<f64, N, N>) -> usize {
-    let mut w = *m;
-    for j in 0..N {
-        let norm = w.column(j).norm();
-        if norm > 0.0 && norm.is_finite() {
-            w.column_mut(j).unscale_mut(norm);
-        }
-    }
-    let tol = N as f64 * f64::EPSILON * 16.0;
-    let mut rank = 0;
-    for k in 0..N {
-        // Largest remaining entry as pivot.
-        let (mut pi, mut pj, mut best) = (k, k, 0.0);
-        for i in k..N {
-            for j in k..N {
-                if w[(i, j)].abs() > best {
-                    best = w[(i, j)].abs();
-                    pi = i;
-                    pj = j;
-                }
-            }
-        }
-        if !(best > tol) {
-            break;
-        }
-        w.swap_rows(k, pi);
-        w.swap_columns(k, pj);
-        for i in k + 1..N {
-            let f = w[(i, k)] / w[(k, k)];
-            for j in k..N {
-                w[(i, j)] -= f * w[(k, j)];
-            }
-        }
-        rank += 1;
-    }
-    rank
-}
+/// Numerical rank (one implementation, in feed_lti: full-pivot LU after column scaling).
+pub use feed_lti::numerical_rank;
 
 /// Rank of the controllability matrix of `(A, B)`.
-pub fn controllability_rank<const N: usize>(a: &SMatrix<f64, N, N>, b: &SVector<f64, N>) -> usize {
+pub fn controllability_rank<const N: usize>(a: &SMatrix<f64, N, N>, b: &SVector<f64, N>) -> usize
+where
+    Const<N>: SquareDim,
+{
     numerical_rank(&controllability_matrix(a, b))
 }
 
 /// Coefficients `[c0, c1, …, c_{N−1}]` of the monic polynomial
-/// `λ^N + c_{N−1}·λ^{N−1} + … + c0 = Π (λ − p_i)` whose roots are the poles `re[i] + j·im[i]`.
+/// `λ^N + c_{N−1}·λ^{N−1} + … + c0 = Π (λ − p_i)` whose roots are `poles`.
 ///
 /// Complex poles must come in conjugate pairs (`im = 0` exactly marks a real pole), so the
 /// coefficients are real. `what` names the pole set in errors.
 ///
 /// ```
 /// use feed_controller::design::characteristic_polynomial;
+/// use nalgebra::Complex;
 /// // (λ+200)² = λ² + 400 λ + 40000
-/// let c = characteristic_polynomial::<2>("observer", &[-200.0, -200.0], &[0.0, 0.0]).unwrap();
+/// let c = characteristic_polynomial::<2>("observer", &[Complex::from(-200.0); 2]).unwrap();
 /// assert_eq!((c[0], c[1]), (40000.0, 400.0));
 /// ```
 pub fn characteristic_polynomial<const N: usize>(
     what: &'static str,
-    re: &[f64],
-    im: &[f64],
+    poles: &[Complex<f64>],
 ) -> Result<SVector<f64, N>, DesignError> {
-    if re.len() != N || im.len() != N {
-        return Err(DesignError::PoleCount { what, expected: N, got: re.len(), got_imag: im.len() });
+    if poles.len() != N {
+        return Err(DesignError::PoleCount { what, expected: N, got: poles.len() });
     }
-    for (&r, &i) in re.iter().zip(im) {
-        finite(what, r)?;
-        finite(what, i)?;
+    for p in poles {
+        finite(what, p.re)?;
+        finite(what, p.im)?;
     }
     // Factors: (λ − p) for real poles, λ² − 2 Re p λ + |p|² for each conjugate pair.
     let mut poly: Vec<f64> = vec![1.0]; // highest power first
@@ -97,20 +63,22 @@ pub fn characteristic_polynomial<const N: usize>(
             continue;
         }
         used[k] = true;
-        if im[k] == 0.0 {
-            poly = multiply(&poly, &[1.0, -re[k]]);
+        let p = poles[k];
+        if p.im == 0.0 {
+            poly = multiply(&poly, &[1.0, -p.re]);
             continue;
         }
-        let scale = re[k].abs().max(im[k].abs()).max(1.0);
+        let scale = p.re.abs().max(p.im.abs()).max(1.0);
         let partner = (0..N).find(|&m| {
-            !used[m] && (re[m] - re[k]).abs() <= 1e-9 * scale && (im[m] + im[k]).abs() <= 1e-9 * scale
+            let d = poles[m] - p.conj();
+            !used[m] && d.re.abs() <= 1e-9 * scale && d.im.abs() <= 1e-9 * scale
         });
         let Some(m) = partner else {
-            return Err(DesignError::NotConjugate { what, re: re[k], im: im[k] });
+            return Err(DesignError::NotConjugate { what, re: p.re, im: p.im });
         };
         used[m] = true;
-        let r = 0.5 * (re[k] + re[m]);
-        let i = 0.5 * (im[k] - im[m]);
+        let r = 0.5 * (p.re + poles[m].re);
+        let i = 0.5 * (p.im - poles[m].im);
         poly = multiply(&poly, &[1.0, -2.0 * r, r * r + i * i]);
     }
     // poly = [1, c_{N-1}, …, c0]
@@ -127,8 +95,8 @@ fn multiply(p: &[f64], q: &[f64]) -> Vec<f64> {
     out
 }
 
-/// Ackermann's formula: the gain row `K` such that `A − B·K` has the eigenvalues
-/// `re[i] + j·im[i]` (any poles; complex ones in conjugate pairs).
+/// Ackermann's formula, as python-control's `acker(A, B, poles)`: the gain row `K` such that
+/// `A − B·K` has the eigenvalues `poles` (any poles; complex ones in conjugate pairs).
 ///
 /// `K = [0 … 0 1]·Wc⁻¹·φ(A)` with `φ` the desired characteristic polynomial. Single input only;
 /// like python-control's `acker`, it is numerically fine for the small, well-scaled systems here
@@ -139,8 +107,10 @@ fn multiply(p: &[f64], q: &[f64]) -> Vec<f64> {
 ///
 /// ```
 /// use feed_controller::design::{acker, PlantModel};
+/// use nalgebra::Complex;
 /// let ss = PlantModel::PAPER.state_space();
-/// let k = acker(&ss.a, &ss.b, &[-150.0, -150.0, -750.0], &[157.35, -157.35, 0.0]).unwrap();
+/// let poles = [Complex::new(-150.0, 157.35), Complex::new(-150.0, -157.35), Complex::from(-750.0)];
+/// let k = acker(&ss.a, &ss.b, &poles).unwrap();
 /// let mut eig: Vec<_> = (ss.a - ss.b * k).complex_eigenvalues().iter().map(|e| e.re).collect();
 /// eig.sort_by(f64::total_cmp);
 /// assert!((eig[0] + 750.0).abs() < 1e-6 && (eig[2] + 150.0).abs() < 1e-6);
@@ -148,9 +118,11 @@ fn multiply(p: &[f64], q: &[f64]) -> Vec<f64> {
 pub fn acker<const N: usize>(
     a: &SMatrix<f64, N, N>,
     b: &SVector<f64, N>,
-    re: &[f64],
-    im: &[f64],
-) -> Result<SMatrix<f64, 1, N>, DesignError> {
+    poles: &[Complex<f64>],
+) -> Result<SMatrix<f64, 1, N>, DesignError>
+where
+    Const<N>: SquareDim,
+{
     for v in a.iter().chain(b.iter()) {
         finite("system matrix entry", *v)?;
     }
@@ -159,7 +131,7 @@ pub fn acker<const N: usize>(
     if rank < N {
         return Err(DesignError::NotControllable { rank });
     }
-    let coeffs = characteristic_polynomial::<N>("poles", re, im)?;
+    let coeffs = characteristic_polynomial::<N>("poles", poles)?;
     // φ(A) by Horner: ((A + c_{N−1} I) A + c_{N−2} I) A + … + c0 I
     let eye = SMatrix::<f64, N, N>::identity();
     let mut phi = eye;
@@ -181,7 +153,10 @@ pub fn reference_gain<const N: usize>(
     b: &SVector<f64, N>,
     c: &SMatrix<f64, 1, N>,
     k: &SMatrix<f64, 1, N>,
-) -> Result<f64, DesignError> {
+) -> Result<f64, DesignError>
+where
+    Const<N>: SquareDim,
+{
     let closed = b * k - a;
     let x = solve(&closed, b).ok_or(DesignError::Singular { what: "closed-loop matrix A − B·K (a pole at 0?)" })?;
     let dc_gain = (c * x)[0];

@@ -2,6 +2,7 @@
 //! same small lifecycle, like a ros2_control controller: built once from a validated configuration
 //! (all design and allocation there), then `update` per sample (pure arithmetic, never panics).
 
+pub mod friction_compensation;
 pub mod mrac;
 pub mod pole_placement;
 
@@ -11,6 +12,23 @@ pub struct ReferenceMm {
     pub position: f64,
     pub velocity: f64,
     pub acceleration: f64,
+    /// The reference where a feed-forward acts (half a period plus any compensated delay later),
+    /// filled by the supervisor; zero (no feed-forward) when built with `..Default::default()`.
+    pub feedforward: FeedforwardReference,
+}
+
+/// The reference a feed-forward uses, in mm: the state `[r, ṙ, r̈]` at `t + δ` (the instant
+/// the command takes effect, compared with the state predicted there), and velocity,
+/// acceleration and jerk at `t + δ + Ts/2` for the plant's inverse (the held command acts on
+/// average at the middle of its period).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FeedforwardReference {
+    pub position: f64,
+    pub velocity: f64,
+    pub acceleration: f64,
+    pub mid_velocity: f64,
+    pub mid_acceleration: f64,
+    pub mid_jerk: f64,
 }
 
 /// What a law reports for one sample.
@@ -38,4 +56,33 @@ pub trait ControlLaw {
     /// Brings the law's internal states to the plant as it is now (position `y_mm`, velocity and
     /// acceleration estimates, last applied command), for a start or a bumpless switch to this law.
     fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64);
+
+    /// Samples were lost: `missing` periods passed between the last sample and this one (`y_mm`,
+    /// `r`), during which the drive held the last applied command. Before this sample's `update`,
+    /// advances every internal state (observers, reference model, regressor filters, integrators)
+    /// over the missing periods with that command held and the measured position and the reference
+    /// moving linearly from the last sample to this one: the law's discretisation for the real
+    /// interval (zero-order hold on the command, first-order hold on the sampled signals), taken
+    /// as `missing` steps of the one-period one, so the following `update` takes the last period
+    /// as usual. Nothing adapts over the gap (no measurement was there to adapt on). Does nothing
+    /// when the law has no step pending (not started, just aligned).
+    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm);
+}
+
+/// The fraction `i / n` of the way from `then` to `now`.
+pub(crate) fn interpolate(then: f64, now: f64, i: u32, n: u32) -> f64 {
+    then + (now - then) * (i as f64 / n as f64)
+}
+
+/// [`ControlLaw::bridge`] for a law whose every state follows the sampled signals: its own
+/// `update` and `applied` over each missing period, the position and the reference moving
+/// linearly from the last sample's (`from`: y, r [mm]) to this one's, `held_v` applied. The law
+/// keeps its adaptation off meanwhile.
+pub(crate) fn step_over_gap<L: ControlLaw>(law: &mut L, missing: u32, from: (f64, f64), y_mm: f64, r: &ReferenceMm, held_v: f64) {
+    let ((y_then, r_then), n) = (from, missing + 1);
+    for i in 1..n {
+        let between = ReferenceMm { position: interpolate(r_then, r.position, i, n), ..*r };
+        law.update(interpolate(y_then, y_mm, i, n), &between);
+        law.applied(held_v, false);
+    }
 }

@@ -14,26 +14,38 @@
 //! plus the speed loop's inverse `(a0·ṙ + a1·r̈)/b0` (the jerk term `r⃛/b0` is left out: the
 //! reference carries no third derivative, and on the paper's 2 Hz sine it is 0.014 V).
 
-use nalgebra::{Matrix2, RowVector3, Vector2, Vector3};
+//!
+//! Beyond the paper (see `beyond-the-paper.md`; all off in `paper.yaml`):
+//! - `observer.kind = extended_state`: the extended-state observer of
+//!   [`crate::design::extended_state_observer`] replaces the reduced-order one for `x̂`, and the
+//!   law adds its disturbance estimate `d̂`. Both observers always run on the same net input, so a
+//!   live switch of the kind finds the other converged.
+//! - Feed-forward `u_ff = K·[r, ṙ, r̈] + (r⃛ + a1·r̈ + a0·ṙ)/b0`: the state part at `t + δ`,
+//!   where the feedback's (predicted) state is, the plant's inverse at `t + δ + Ts/2`: the
+//!   command is held over the coming period, so its mean effect is that of the middle.
+//! - Integral action on `y − r` with the gains of [`crate::design::integral_gains`]; frozen on
+//!   saturated samples and bounded (anti-windup).
+//! - Delay compensation: with a known command delay `δ`, the plant sees the previous command
+//!   until `t + δ`. The observers integrate that split exactly, and the feedback acts on the state
+//!   predicted to `t + δ` under the previous command.
+//! - The observers integrate the *net* input `u_applied − u_friction_compensation`, so a friction
+//!   compensation (which cancels friction the model does not have) does not bias them.
+
+use nalgebra::{Complex, Matrix2, Matrix3, RowVector3, Vector2, Vector3};
 
 use crate::design::discrete::c2d_foh;
-use crate::design::{self, c2d_zoh, DesignError, PlantModel, ReducedObserver};
+use crate::design::{self, c2d_zoh, DesignError, ExtendedObserver, PlantModel, ReducedObserver};
 
-use super::{ControlLaw, LawOutput, ReferenceMm};
-
-/// A pole set as the parameter table gives it: real and imaginary parts, conjugate pairs.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Poles<const N: usize> {
-    pub re: [f64; N],
-    pub im: [f64; N],
-}
+use super::{interpolate, ControlLaw, LawOutput, ReferenceMm};
 
 /// The validated design of the pole-placement law: every matrix the loop needs, computed once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PolePlacementDesign {
     pub model: PlantModel,
-    pub poles: Poles<3>,
-    pub observer_poles: Poles<2>,
+    /// Closed-loop poles of `A − B·K` (complex ones in conjugate pairs).
+    pub poles: [Complex<f64>; 3],
+    /// Poles of the reduced-order observer.
+    pub observer_poles: [Complex<f64>; 2],
     /// Sample period the observer is discretised for [s].
     pub dt_s: f64,
     /// State-feedback gain (paper units: V/mm, V/(mm/s), V/(mm/s²)).
@@ -52,24 +64,96 @@ pub struct PolePlacementDesign {
     /// Feed-forward gains on ṙ [V/(mm/s)] and r̈ [V/(mm/s²)] (used only with `feedforward`).
     pub k_ff_velocity: f64,
     pub k_ff_acceleration: f64,
+    /// Beyond the paper: observer kind, ESO, integral action, delay (defaults: the paper's law).
+    pub extensions: PolePlacementExtensions,
+    /// The discrete extended-state observer (designed at `dt_s` for the delay).
+    pub eso: ExtendedObserver,
+    /// The reduced observer's share of the delayed previous command (0 without delay; `gamma_u`
+    /// is then the rest of the period).
+    pub gamma_u_prev: Vector2<f64>,
+    /// Feedback gain used with integral action (`k` otherwise) and the integral gain [V/(mm·s)].
+    pub k_integral: RowVector3<f64>,
+    pub k_i: f64,
+    /// State prediction over the delay under a held input: `x(t+δ) = predict_phi·x + predict_gamma·u`.
+    pub predict_phi: Matrix3<f64>,
+    pub predict_gamma: Vector3<f64>,
+}
+
+/// Which observer gives the state estimate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ObserverKind {
+    /// The paper's reduced-order observer of velocity and acceleration.
+    ReducedOrder,
+    /// Velocity, acceleration and a lumped input disturbance, cancelled by the law.
+    ExtendedState,
+}
+
+impl ObserverKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ObserverKind::ReducedOrder => "reduced_order",
+            ObserverKind::ExtendedState => "extended_state",
+        }
+    }
+    pub fn from_name(name: &str) -> Option<ObserverKind> {
+        match name {
+            "reduced_order" => Some(ObserverKind::ReducedOrder),
+            "extended_state" => Some(ObserverKind::ExtendedState),
+            _ => None,
+        }
+    }
+}
+
+/// The design inputs beyond the paper's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PolePlacementExtensions {
+    pub observer_kind: ObserverKind,
+    /// The ESO's three poles [rad/s].
+    pub eso_poles: [Complex<f64>; 3],
+    pub integral: bool,
+    /// The fourth closed-loop pole that integral action adds [rad/s], < 0.
+    pub integral_pole: f64,
+    /// Bound on the integral's share of the command [V].
+    pub integral_limit_v: f64,
+    /// Known command delay the law predicts over [s], 0 ≤ δ < period.
+    pub delay_s: f64,
+    /// While the reference holds still and |r − y| is within this band [mm], the ESO's
+    /// disturbance estimate is held (0 = never).
+    pub hold_deadband_mm: f64,
+}
+
+impl Default for PolePlacementExtensions {
+    fn default() -> Self {
+        PolePlacementExtensions {
+            observer_kind: ObserverKind::ReducedOrder,
+            eso_poles: [Complex::new(-1500.0, 0.0); 3],
+            integral: false,
+            integral_pole: -100.0,
+            integral_limit_v: 10.0,
+            delay_s: 0.0,
+            hold_deadband_mm: 0.0,
+        }
+    }
 }
 
 impl PolePlacementDesign {
     /// Designs `K` (Ackermann), `N`, the reduced-order observer and its discretisation at `dt_s`.
     pub fn new(
         model: PlantModel,
-        poles: Poles<3>,
-        observer_poles: Poles<2>,
+        poles: [Complex<f64>; 3],
+        observer_poles: [Complex<f64>; 2],
         dt_s: f64,
         feedforward: bool,
     ) -> Result<PolePlacementDesign, DesignError> {
-        let model = PlantModel::new(model.gain, model.a1, model.a0)?;
+        model.validate()?;
         let ss = model.state_space();
-        let k = design::acker(&ss.a, &ss.b, &poles.re, &poles.im)?;
+        let k = design::acker(&ss.a, &ss.b, &poles)?;
         let n_ref = design::reference_gain(&ss.a, &ss.b, &ss.c, &k)?;
-        let observer = design::observer_gains(&ss, &observer_poles.re, &observer_poles.im)?;
+        let observer = design::observer_gains(&ss, &observer_poles)?;
         let (phi, gamma_u) = c2d_zoh::<2, 1, 3>(&observer.f, &observer.h_u, dt_s)?;
         let (_, gamma_y0, gamma_y1) = c2d_foh::<2, 1, 4>(&observer.f, &observer.h_y, dt_s)?;
+        let extensions = PolePlacementExtensions::default();
+        let eso = design::extended_state_observer(&model, &extensions.eso_poles, dt_s, 0.0)?;
         Ok(PolePlacementDesign {
             model,
             poles,
@@ -85,11 +169,66 @@ impl PolePlacementDesign {
             feedforward,
             k_ff_velocity: k[1] + model.a0 / model.gain,
             k_ff_acceleration: k[2] + model.a1 / model.gain,
+            extensions,
+            eso,
+            gamma_u_prev: Vector2::zeros(),
+            k_integral: k,
+            k_i: 0.0,
+            predict_phi: Matrix3::identity(),
+            predict_gamma: Vector3::zeros(),
         })
+    }
+
+    /// The same design with the extensions beyond the paper (ESO, integral action, delay).
+    pub fn with_extensions(mut self, ext: PolePlacementExtensions) -> Result<PolePlacementDesign, DesignError> {
+        let dt = self.dt_s;
+        let delay = design::finite("delay_compensation_s", ext.delay_s)?;
+        if !(0.0..dt).contains(&delay) {
+            return Err(DesignError::NonFinite { what: "delay_compensation_s (must be ≥ 0 and below one period)", value: delay });
+        }
+        let eso = design::extended_state_observer(&self.model, &ext.eso_poles, dt, delay)?;
+        // Over a period the input is u[k−1] for δ, then u[k]: Γ_prev = Φ(dt−δ)·Γ(δ), Γ = Γ(dt−δ).
+        let (phi2, gamma2) = c2d_zoh::<2, 1, 3>(&self.observer.f, &self.observer.h_u, dt)?;
+        let ss = self.model.state_space();
+        if delay > 0.0 {
+            let (r_late_phi, r_late) = c2d_zoh::<2, 1, 3>(&self.observer.f, &self.observer.h_u, dt - delay)?;
+            let (_, r_early) = c2d_zoh::<2, 1, 3>(&self.observer.f, &self.observer.h_u, delay)?;
+            self.gamma_u = r_late;
+            self.gamma_u_prev = r_late_phi * r_early;
+            let (pp, pg) = c2d_zoh::<3, 1, 4>(&ss.a, &ss.b, delay)?;
+            self.predict_phi = pp;
+            self.predict_gamma = pg;
+        } else {
+            self.gamma_u = gamma2;
+            self.gamma_u_prev = Vector2::zeros();
+            self.predict_phi = Matrix3::identity();
+            self.predict_gamma = Vector3::zeros();
+        }
+        self.phi = phi2;
+        self.eso = eso;
+        if ext.integral {
+            let (k, ki) = design::integral_gains(&self.model, &self.poles, ext.integral_pole)?;
+            self.k_integral = k;
+            self.k_i = ki;
+        } else {
+            self.k_integral = self.k;
+            self.k_i = 0.0;
+        }
+        self.extensions = ext;
+        Ok(self)
+    }
+
+    /// The feedback gain in use (with or without integral action).
+    pub fn feedback_gain(&self) -> RowVector3<f64> {
+        if self.extensions.integral {
+            self.k_integral
+        } else {
+            self.k
+        }
     }
 }
 
-/// The running law: the designed matrices plus the observer state `w`.
+/// The running law: the designed matrices plus the observer states.
 #[derive(Clone, Debug)]
 pub struct PolePlacement {
     design: PolePlacementDesign,
@@ -97,12 +236,25 @@ pub struct PolePlacement {
     /// The measurement of the current sample (set by `update`).
     y_mm: f64,
     y_valid: bool,
-    /// The previous sample's measurement and applied command, for the observer step at the next
-    /// `update`; `pending` says they are valid.
+    /// The previous sample's measurement and applied net command, for the observer step at the
+    /// next `update`; `pending` says they are valid. `u_prev_prev_v` is the one before (it holds
+    /// for the delay at the start of the period).
     y_prev_mm: f64,
+    /// The position the ESO steps from at the next `update`: `y_prev_mm`, or after a gap the
+    /// position its own model predicted at the last missing sample.
+    eso_y_prev_mm: f64,
     u_prev_v: f64,
+    u_prev_prev_v: f64,
     pending: bool,
     estimate: Vector3<f64>,
+    /// ESO estimates [v, a, d].
+    eso_estimate: Vector3<f64>,
+    /// ∫(y − r) dt [mm·s] and the reference of this sample for it.
+    integral_mm_s: f64,
+    r_mm: f64,
+    /// Whether the last applied command was saturated (the integral stays frozen over a gap
+    /// under a saturated held command).
+    saturated: bool,
 }
 
 impl PolePlacement {
@@ -114,21 +266,35 @@ impl PolePlacement {
             y_mm: 0.0,
             y_valid: false,
             y_prev_mm: 0.0,
+            eso_y_prev_mm: 0.0,
             u_prev_v: 0.0,
+            u_prev_prev_v: 0.0,
             pending: false,
             estimate: Vector3::zeros(),
+            eso_estimate: Vector3::zeros(),
+            integral_mm_s: 0.0,
+            r_mm: 0.0,
+            saturated: false,
         }
     }
 
-    /// Takes over `old`'s state estimate and pending observer step (for a re-design between two
-    /// cycles, e.g. new poles or a new rate): the estimate continues without a transient.
+    /// Takes over `old`'s state estimates, integral and pending observer step (for a re-design
+    /// between two cycles, e.g. new poles, a new rate or observer kind): the estimates continue
+    /// without a transient.
     pub fn carry_over(&mut self, old: &PolePlacement) {
-        self.w = self.design.observer.w_for_state(&old.estimate);
+        self.w = self.design.observer.w_for_state(&old.reduced_estimate());
         self.estimate = old.estimate;
+        self.eso_estimate = old.eso_estimate;
         self.y_prev_mm = old.y_prev_mm;
+        self.eso_y_prev_mm = old.eso_y_prev_mm;
         self.u_prev_v = old.u_prev_v;
+        self.u_prev_prev_v = old.u_prev_prev_v;
         self.pending = old.pending;
         self.y_mm = old.y_mm;
+        self.r_mm = old.r_mm;
+        self.saturated = old.saturated;
+        // Integral action switched on starts from zero (the bumpless offset covers the rest).
+        self.integral_mm_s = if self.design.extensions.integral { old.integral_mm_s } else { 0.0 };
         // `old.estimate` belongs to the sample whose step is pending, as `w` does.
         self.y_valid = false;
     }
@@ -137,21 +303,54 @@ impl PolePlacement {
         &self.design
     }
 
-    /// The latest state estimate `x̂ = [position mm, velocity mm/s, acceleration mm/s²]`.
+    /// The latest state estimate `x̂ = [position mm, velocity mm/s, acceleration mm/s²]` of the
+    /// observer in use.
     pub fn estimate(&self) -> Vector3<f64> {
         self.estimate
     }
 
-    /// The command for state estimate `x_hat` and reference `r` (no state change).
-    fn control(&self, x_hat: &Vector3<f64>, r: &ReferenceMm) -> f64 {
+    /// The ESO's estimate of the lumped input disturbance [V] (beyond what a friction
+    /// compensation already cancels); it runs whichever observer the law uses.
+    pub fn disturbance_estimate_v(&self) -> f64 {
+        self.eso_estimate[2]
+    }
+
+    /// ∫(y − r) dt of the integral action [mm·s].
+    pub fn integral_mm_s(&self) -> f64 {
+        self.integral_mm_s
+    }
+
+    fn reduced_estimate(&self) -> Vector3<f64> {
+        self.design.observer.estimate(&self.w, self.y_mm)
+    }
+
+    /// The command for state estimate `x_hat`, disturbance estimate `d_hat` and reference `r`.
+    fn control(&self, x_hat: &Vector3<f64>, d_hat: f64, r: &ReferenceMm) -> f64 {
         let d = &self.design;
-        let feedback = (d.k * x_hat)[0];
-        let feedforward = if d.feedforward {
-            d.k_ff_velocity * r.velocity + d.k_ff_acceleration * r.acceleration
+        let ext = &d.extensions;
+        // The plant keeps the previous command until t + δ: act on the state it will be in then.
+        let x = if ext.delay_s > 0.0 {
+            d.predict_phi * x_hat + d.predict_gamma * (self.u_prev_v - d_hat)
         } else {
-            0.0
+            *x_hat
         };
-        d.n_ref * r.position + feedforward - feedback
+        let k = d.feedback_gain();
+        let mut u = if d.feedforward {
+            let f = &r.feedforward;
+            let x_ref = Vector3::new(f.position, f.velocity, f.acceleration);
+            let inverse = (f.mid_jerk + d.model.a1 * f.mid_acceleration + d.model.a0 * f.mid_velocity) / d.model.gain;
+            (k * (x_ref - x))[0] + inverse
+        } else {
+            let n = if ext.integral { k[0] } else { d.n_ref };
+            n * r.position - (k * x)[0]
+        };
+        if ext.observer_kind == ObserverKind::ExtendedState {
+            u += d_hat;
+        }
+        if ext.integral {
+            u -= (d.k_i * self.integral_mm_s).clamp(-ext.integral_limit_v, ext.integral_limit_v);
+        }
+        u
     }
 }
 
@@ -170,38 +369,106 @@ impl ControlLaw for PolePlacement {
         }
         let d = &self.design;
         if self.pending {
-            self.w = d.phi * self.w + d.gamma_u * self.u_prev_v + d.gamma_y0 * self.y_prev_mm + d.gamma_y1 * y_mm;
+            self.w = d.phi * self.w
+                + d.gamma_u * self.u_prev_v
+                + d.gamma_u_prev * self.u_prev_prev_v
+                + d.gamma_y0 * self.y_prev_mm
+                + d.gamma_y1 * y_mm;
+            let held_d = self.eso_estimate[2];
+            self.eso_estimate = d.eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v, y_mm);
+            // Holding still within the dead band: the disturbance estimate stops, or the axis held
+            // by static friction would see it ramp to breakaway and hunt (stick-slip) around r.
+            let band = d.extensions.hold_deadband_mm;
+            if band > 0.0 && r.velocity == 0.0 && r.acceleration == 0.0 && (r.position - y_mm).abs() <= band {
+                self.eso_estimate[2] = held_d;
+            }
             self.pending = false;
         }
         self.y_mm = y_mm;
+        self.r_mm = r.position;
         self.y_valid = true;
-        self.estimate = self.design.observer.estimate(&self.w, y_mm);
+        self.estimate = match d.extensions.observer_kind {
+            ObserverKind::ReducedOrder => d.observer.estimate(&self.w, y_mm),
+            ObserverKind::ExtendedState => Vector3::new(y_mm, self.eso_estimate[0], self.eso_estimate[1]),
+        };
+        let d_hat = self.eso_estimate[2];
         LawOutput {
-            command_v: self.control(&self.estimate, r),
+            command_v: self.control(&self.estimate, d_hat, r),
             velocity_mm_s: self.estimate[1],
             acceleration_mm_s2: self.estimate[2],
             reference_model_mm: f64::NAN,
         }
     }
 
-    fn applied(&mut self, u_applied_v: f64, _saturated: bool) {
+    fn applied(&mut self, u_applied_v: f64, saturated: bool) {
         if !self.y_valid || !u_applied_v.is_finite() {
             return;
         }
+        // Anti-windup: a saturated sample does not integrate (the drive could not act on it).
+        if self.design.extensions.integral && !saturated && self.r_mm.is_finite() {
+            let limit = self.design.extensions.integral_limit_v / self.design.k_i.abs().max(f64::MIN_POSITIVE);
+            self.integral_mm_s = (self.integral_mm_s + (self.y_mm - self.r_mm) * self.design.dt_s).clamp(-limit, limit);
+        }
         self.y_prev_mm = self.y_mm;
+        self.eso_y_prev_mm = self.y_mm;
+        self.u_prev_prev_v = self.u_prev_v;
         self.u_prev_v = u_applied_v;
+        self.saturated = saturated;
         self.pending = true;
         self.y_valid = false;
     }
 
-    fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, _u_v: f64) {
+    /// Over each missing period, with the held command (the first one still splits at δ between
+    /// the two last commands, as a normal step does):
+    /// - the reduced-order observer, which takes the position as an input (first-order hold),
+    ///   steps on the position interpolated between the two samples;
+    /// - the ESO, which carries its own model of the position, predicts: its step without a
+    ///   correction ([`crate::design::ExtendedObserver::predict`]), so the disturbance estimate
+    ///   holds over the gap and the one correction comes with the measurement. (Interpolated
+    ///   positions, which the held command did not produce, drove its disturbance estimate:
+    ///   20 V command steps at 10 % loss with the default 1500 rad/s poles.)
+    /// - the integral accumulates the interpolated `y − r` unless the held command saturates.
+    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm) {
+        if !self.pending || !y_mm.is_finite() || !r.position.is_finite() {
+            return;
+        }
+        let d = &self.design;
+        let (y_then, r_then, n) = (self.y_prev_mm, self.r_mm, missing + 1);
+        let integrate = d.extensions.integral && !self.saturated && r_then.is_finite();
+        let limit = d.extensions.integral_limit_v / d.k_i.abs().max(f64::MIN_POSITIVE);
+        for i in 1..n {
+            let y_i = interpolate(y_then, y_mm, i, n);
+            self.w = d.phi * self.w
+                + d.gamma_u * self.u_prev_v
+                + d.gamma_u_prev * self.u_prev_prev_v
+                + d.gamma_y0 * self.y_prev_mm
+                + d.gamma_y1 * y_i;
+            let (eso, y_predicted) = d.eso.predict(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v);
+            self.eso_estimate = eso;
+            self.eso_y_prev_mm = y_predicted;
+            if integrate {
+                let r_i = interpolate(r_then, r.position, i, n);
+                self.integral_mm_s = (self.integral_mm_s + (y_i - r_i) * d.dt_s).clamp(-limit, limit);
+            }
+            self.y_prev_mm = y_i;
+            self.u_prev_prev_v = self.u_prev_v;
+        }
+    }
+
+    fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64) {
         let x = Vector3::new(y_mm, velocity_mm_s, acceleration_mm_s2);
         if x.iter().all(|v| v.is_finite()) {
             self.w = self.design.observer.w_for_state(&x);
+            self.eso_estimate = Vector3::new(velocity_mm_s, acceleration_mm_s2, 0.0);
             self.estimate = x;
             self.y_mm = y_mm;
             self.y_valid = false;
             self.pending = false;
+            self.integral_mm_s = 0.0;
+            if u_v.is_finite() {
+                self.u_prev_v = u_v;
+                self.u_prev_prev_v = u_v;
+            }
         }
     }
 }

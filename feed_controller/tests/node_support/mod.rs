@@ -52,6 +52,15 @@ impl ControllerProcess {
         std::fs::read_to_string(&self.log).unwrap_or_default()
     }
 
+    /// Waits (polling, at most 10 s) until the log contains `text`.
+    pub async fn log_contains(&self, text: &str) {
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
+        while !self.log_text().contains(text) {
+            assert!(tokio::time::Instant::now() < deadline, "no {text:?} in the log within 10 s:\n{}", self.log_text());
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    }
+
     pub fn signal(&self, sig: libc::c_int) {
         let rc = unsafe { libc::kill(self.child.id() as libc::pid_t, sig) };
         assert_eq!(rc, 0, "kill");
@@ -249,4 +258,15 @@ pub fn paper_plant() -> feed_plant_sim::Plant {
         p.set(name, &feed_params::Value::Double(text)).unwrap();
     }
     feed_plant_sim::Plant::new(&feed_plant_sim::PlantConfig::from_params(&p).unwrap()).unwrap()
+}
+
+/// `n` lockstep cycles from stamp `k0` on (1 ms apart, shifted by `offset_ns`); the peak |command|.
+pub async fn drive_from(peer: &Peer, plant: &mut feed_plant_sim::Plant, k0: u64, n: u64, offset_ns: i64) -> f64 {
+    let mut peak = 0.0f64;
+    for k in k0..k0 + n {
+        let u = peer.exchange(Time::from_nanos(k as i64 * 1_000_000 + offset_ns), plant.measured_position_m()).await.voltage;
+        plant.step(u);
+        peak = peak.max(u.abs());
+    }
+    peak
 }

@@ -8,7 +8,9 @@
 //! published again.
 
 use super::stats::{Histogram, RunStats};
-use super::{check_command, config_of, joint_state, log_refusal, Endpoints, Settings, COMMAND_TOPIC, JOINT_STATES_TOPIC};
+use super::authority::{CommandAuthority, Refusal};
+use super::{config_of, joint_state, log_refusal, warn_second_publisher, Endpoints, Settings};
+use feed_msgs::topics::{COMMAND, JOINT_STATES};
 use crate::Plant;
 use feed_ros::{Clock, Logger, NodeShell, Time};
 use futures::StreamExt;
@@ -35,7 +37,9 @@ async fn wait_for_peers(shell: &NodeShell, ep: &Endpoints, stop: &mut watch::Rec
         let pubs = ep.command.get_publisher_count(node);
         if subs > 0 && pubs > 0 {
             log.info(&format!(
-                "lockstep: {subs} subscriber(s) on {JOINT_STATES_TOPIC}, {pubs} publisher(s) on {COMMAND_TOPIC} after {:.2} s: starting",
+                "lockstep: {subs} subscriber(s) on {}, {pubs} publisher(s) on {} after {:.2} s: starting",
+                JOINT_STATES.name,
+                COMMAND.name,
                 started.elapsed().as_secs_f64()
             ));
             return Waited::Ready;
@@ -44,8 +48,8 @@ async fn wait_for_peers(shell: &NodeShell, ep: &Endpoints, stop: &mut watch::Rec
             next_log += WAIT_LOG_EVERY;
             log.info(&format!(
                 "lockstep: waiting for a subscriber on {} ({subs}) and a publisher on {} ({pubs})",
-                shell.resolve(JOINT_STATES_TOPIC).unwrap_or_default(),
-                shell.resolve(COMMAND_TOPIC).unwrap_or_default()
+                shell.resolve(JOINT_STATES.name).unwrap_or_default(),
+                shell.resolve(COMMAND.name).unwrap_or_default()
             ));
         }
         tokio::select! {
@@ -69,6 +73,9 @@ pub async fn run(
     let period_ns = super::period_ns(rate_hz);
     let steps = settings.steps(period_ns);
     let mut resend = Duration::from_secs_f64(settings.lockstep_resend_s);
+    // Simulated time has no silence to time a commander out by: the first publisher keeps the axis
+    // for the run (a takeover after a minute of wall-clock silence).
+    let mut authority = CommandAuthority::new(plant.config().model.command_limit_v, 60_000_000_000);
     let mut updates = shell.param_updates();
     let mut latency = Histogram::new();
     let mut stats = RunStats {
@@ -76,12 +83,16 @@ pub async fn run(
         rate_hz,
         cycles: 0,
         missed_cycles: 0,
+        skipped_cycles: 0,
+        dropped_samples: 0,
+        stalls: 0,
         jitter_s: None,
         latency_s: None,
         steps_per_s: 0.0,
         commands_received: 0,
         command_timeouts: 0,
         refused_commands: 0,
+        refusals: Default::default(),
         resends: 0,
         plant_time_s: 0.0,
         wall_time_s: 0.0,
@@ -96,7 +107,7 @@ pub async fn run(
     };
     let publish_sample = |t_ns: i64, y: f64| {
         if let Err(e) = ep.joint_states.publish(joint_state(t_ns, y)) {
-            log.warn(&format!("cannot publish {JOINT_STATES_TOPIC} at t = {t_ns} ns: {e}"));
+            log.warn(&format!("cannot publish {} at t = {t_ns} ns: {e}", JOINT_STATES.name));
         }
     };
     let commands = ep.command.async_stream();
@@ -112,7 +123,10 @@ pub async fn run(
             let p = updates.borrow_and_update().clone();
             resend = Duration::from_secs_f64(p.f64("lockstep_resend_s"));
             match config_of(&p).and_then(|cfg| plant.reconfigure(&cfg).map_err(|e| e.to_string())) {
-                Ok(()) => log.debug(&format!("new parameters applied at step {k}")),
+                Ok(()) => {
+                    authority.set_limits(plant.config().model.command_limit_v, 60_000_000_000);
+                    log.debug(&format!("new parameters applied at step {k}"))
+                }
                 Err(e) => log.error(&format!("plant reconfiguration failed, plant unchanged: {e}")),
             }
         }
@@ -134,7 +148,7 @@ pub async fn run(
                 biased;
                 Ok(()) = stop.changed() => if *stop.borrow() { break 'run },
                 msg = commands.next() => match msg {
-                    Some(Ok((cmd, _))) => {
+                    Some(Ok((cmd, info))) => {
                         if cmd.header.stamp.to_nanos() != t_k {
                             ignored += 1;
                             if ignored.is_power_of_two() {
@@ -145,24 +159,30 @@ pub async fn run(
                             }
                             continue;
                         }
-                        match check_command(&cmd) {
+                        let now_ns = started.elapsed().as_nanos() as i64;
+                        match authority.admit(info.publisher_gid(), t_k, cmd.voltage, true, now_ns) {
                             Ok(_) if last => break 'run,
-                            Ok((_, u)) => {
+                            Ok(_) => {
                                 latency.record(sent.elapsed().as_nanos() as i64);
                                 stats.commands_received += 1;
-                                break u;
+                                break cmd.voltage;
                             }
                             Err(e) => {
-                                stats.refused_commands += 1;
+                                if let Refusal::OtherPublisher { first_time: true } = e {
+                                    warn_second_publisher(&log);
+                                }
+                                stats.refusals = authority.refusals();
+                                stats.refused_commands = stats.refusals.total();
                                 log_refusal(&log, stats.refused_commands, &format!("{e} (for t = {t_k} ns)"));
                             }
                         }
                     }
                     Some(Err(e)) => {
-                        stats.refused_commands += 1;
+                        stats.refused_commands = authority.refuse_undecodable();
+                        stats.refusals = authority.refusals();
                         log_refusal(&log, stats.refused_commands, &format!("cannot decode: {e}"));
                     }
-                    None => return Err(format!("the {COMMAND_TOPIC} subscription ended")),
+                    None => return Err(format!("the {} subscription ended", COMMAND.name)),
                 },
                 _ = tokio::time::sleep_until((sent + resend).into()) => {
                     if last && resent >= FINAL_RESENDS {

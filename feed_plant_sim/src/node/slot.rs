@@ -3,8 +3,11 @@
 //! [`CommandSlot`] is a latest-value slot (a seqlock over atomics: one writer, any readers, no
 //! torn reads, never blocks either side). [`SampleRing`] remembers when the last samples were
 //! published, so the receive task can measure the round trip of the command that answers one.
+//! [`Outbox`] carries the samples the other way, from the loop to the thread that publishes them
+//! on DDS: a bounded single-producer single-consumer ring, so the deadline thread never allocates
+//! a message nor takes a DDS lock.
 
-use std::sync::atomic::{fence, AtomicI64, AtomicU64, Ordering};
+use std::sync::atomic::{fence, AtomicI64, AtomicU64, AtomicUsize, Ordering};
 
 /// A command as the loop sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -117,6 +120,74 @@ impl SampleRing {
     }
 }
 
+/// Samples the outbox holds: 256 ms at 1 kHz, far more than a catch-up publishes at once.
+pub const OUTBOX: usize = 256;
+
+/// One sample to publish.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    pub stamp_ns: i64,
+    pub position_m: f64,
+}
+
+/// Bounded SPSC ring from the loop (the only producer) to the publishing thread (the only consumer).
+/// Neither side ever blocks: a full ring refuses the push (the caller counts the drop).
+#[derive(Debug)]
+pub struct Outbox {
+    /// Samples pushed so far (written by the producer only).
+    head: AtomicUsize,
+    /// Samples popped so far (written by the consumer only).
+    tail: AtomicUsize,
+    stamps: [AtomicI64; OUTBOX],
+    positions: [AtomicU64; OUTBOX],
+}
+
+impl Default for Outbox {
+    fn default() -> Self {
+        Outbox {
+            head: AtomicUsize::new(0),
+            tail: AtomicUsize::new(0),
+            stamps: std::array::from_fn(|_| AtomicI64::new(0)),
+            positions: std::array::from_fn(|_| AtomicU64::new(0)),
+        }
+    }
+}
+
+impl Outbox {
+    pub fn new() -> Outbox {
+        Outbox::default()
+    }
+
+    /// Queues a sample; `false` when the ring is full (the publisher has fallen 256 samples behind).
+    /// Producer side only.
+    pub fn push(&self, sample: Sample) -> bool {
+        let head = self.head.load(Ordering::Relaxed);
+        if head - self.tail.load(Ordering::Acquire) >= OUTBOX {
+            return false;
+        }
+        let i = head % OUTBOX;
+        self.stamps[i].store(sample.stamp_ns, Ordering::Relaxed);
+        self.positions[i].store(sample.position_m.to_bits(), Ordering::Relaxed);
+        self.head.store(head + 1, Ordering::Release);
+        true
+    }
+
+    /// The oldest queued sample. Consumer side only.
+    pub fn pop(&self) -> Option<Sample> {
+        let tail = self.tail.load(Ordering::Relaxed);
+        if tail == self.head.load(Ordering::Acquire) {
+            return None;
+        }
+        let i = tail % OUTBOX;
+        let sample = Sample {
+            stamp_ns: self.stamps[i].load(Ordering::Relaxed),
+            position_m: f64::from_bits(self.positions[i].load(Ordering::Relaxed)),
+        };
+        self.tail.store(tail + 1, Ordering::Release);
+        Some(sample)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -163,5 +234,36 @@ mod tests {
         assert_eq!(r.published_at(299_000), Some(299));
         assert_eq!(r.published_at(44 * 1000), Some(44));
         assert_eq!(r.published_at(43 * 1000), None);
+    }
+
+    #[test]
+    fn outbox_is_fifo_bounded_and_never_torn_across_threads() {
+        let o = Outbox::new();
+        assert_eq!(o.pop(), None);
+        for k in 0..OUTBOX as i64 {
+            assert!(o.push(Sample { stamp_ns: k, position_m: k as f64 }));
+        }
+        assert!(!o.push(Sample { stamp_ns: -1, position_m: 0.0 }), "full: refused, nothing overwritten");
+        assert_eq!(o.pop(), Some(Sample { stamp_ns: 0, position_m: 0.0 }));
+        while o.pop().is_some() {}
+
+        let o = Arc::new(Outbox::new());
+        let p = Arc::clone(&o);
+        let producer = std::thread::spawn(move || {
+            let mut k = 0i64;
+            while k < 200_000 {
+                if p.push(Sample { stamp_ns: k, position_m: k as f64 * 0.5 }) {
+                    k += 1;
+                }
+            }
+        });
+        let mut expected = 0i64;
+        while expected < 200_000 {
+            if let Some(s) = o.pop() {
+                assert_eq!(s, Sample { stamp_ns: expected, position_m: expected as f64 * 0.5 });
+                expected += 1;
+            }
+        }
+        producer.join().unwrap();
     }
 }

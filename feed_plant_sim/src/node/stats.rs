@@ -1,21 +1,22 @@
 //! Run statistics of the node: counts, wake-up jitter and round-trip latency.
 //!
-//! Durations go into a [`Histogram`] with log-spaced bins (2 % wide, 1 ns to 100 s), so a run of
-//! any length needs a fixed 10 KiB and recording never allocates. Percentiles are therefore
-//! accurate to about 1 % (the bin's geometric centre, clipped to the exact min and max); the maximum
-//! is exact.
+//! Durations go into an HdrHistogram (the `hdrhistogram` crate) from 1 ns to 100 s at two
+//! significant digits: a fixed 31 KiB (3968 counters) allocated once, so a run of any length records without
+//! allocating. Percentiles are accurate to 1 % (HdrHistogram's bucket width at two digits, clipped to
+//! the exact min and max, which this wrapper keeps); the maximum is exact.
 
+use super::authority::Refusals;
 use serde::Serialize;
 
-const BINS: usize = 1280;
-/// Bin ratio: bin i holds [R^i, R^(i+1)) ns.
-const RATIO: f64 = 1.02;
+/// Largest duration told apart, 100 s; longer ones count as 100 s (the exact maximum is kept).
+const HIGHEST_NS: u64 = 100_000_000_000;
+/// Two significant digits: buckets 1 % wide.
+const SIGNIFICANT_DIGITS: u8 = 2;
 
-/// A log-binned histogram of non-negative durations in nanoseconds.
+/// A histogram of non-negative durations in nanoseconds.
 #[derive(Clone)]
 pub struct Histogram {
-    counts: Box<[u64; BINS]>,
-    n: u64,
+    counts: hdrhistogram::Histogram<u64>,
     min_ns: i64,
     max_ns: i64,
 }
@@ -28,7 +29,7 @@ impl Default for Histogram {
 
 impl std::fmt::Debug for Histogram {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Histogram {{ n: {}, summary: {:?} }}", self.n, self.summary())
+        write!(f, "Histogram {{ n: {}, summary: {:?} }}", self.len(), self.summary())
     }
 }
 
@@ -43,62 +44,46 @@ pub struct Summary {
 
 impl Histogram {
     pub fn new() -> Histogram {
-        Histogram { counts: Box::new([0; BINS]), n: 0, min_ns: i64::MAX, max_ns: i64::MIN }
-    }
-
-    fn bin(ns: i64) -> usize {
-        if ns <= 1 {
-            return 0;
-        }
-        ((ns as f64).ln() / RATIO.ln()).floor().clamp(0.0, (BINS - 1) as f64) as usize
+        let counts = hdrhistogram::Histogram::new_with_bounds(1, HIGHEST_NS, SIGNIFICANT_DIGITS)
+            .expect("constant bounds are valid");
+        Histogram { counts, min_ns: i64::MAX, max_ns: i64::MIN }
     }
 
     /// Records one duration; negative values count as 0.
     pub fn record(&mut self, ns: i64) {
         let ns = ns.max(0);
-        self.counts[Self::bin(ns)] += 1;
-        self.n += 1;
+        self.counts.saturating_record(ns as u64);
         self.min_ns = self.min_ns.min(ns);
         self.max_ns = self.max_ns.max(ns);
     }
 
     pub fn len(&self) -> u64 {
-        self.n
+        self.counts.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.n == 0
+        self.counts.is_empty()
     }
 
     /// Adds another histogram's samples.
     pub fn merge(&mut self, other: &Histogram) {
-        for (a, b) in self.counts.iter_mut().zip(other.counts.iter()) {
-            *a += b;
-        }
-        self.n += other.n;
+        self.counts.add(&other.counts).expect("histograms of one range always add");
         self.min_ns = self.min_ns.min(other.min_ns);
         self.max_ns = self.max_ns.max(other.max_ns);
     }
 
     /// The q-quantile (0..=1) in ns, `None` when empty.
     pub fn quantile_ns(&self, q: f64) -> Option<f64> {
-        if self.n == 0 {
+        if self.is_empty() {
             return None;
         }
-        let rank = ((q * self.n as f64).ceil() as u64).clamp(1, self.n);
-        let mut seen = 0;
-        for (i, c) in self.counts.iter().enumerate() {
-            seen += c;
-            if seen >= rank {
-                let centre = match i {
-                    0 => 0.0,
-                    // The top bin also holds everything beyond 100 s.
-                    i if i == BINS - 1 => self.max_ns as f64,
-                    i => RATIO.powf(i as f64 + 0.5),
-                };
-                return Some(centre.clamp(self.min_ns as f64, self.max_ns as f64));
-            }
+        let v = self.counts.value_at_quantile(q.clamp(0.0, 1.0));
+        if self.counts.equivalent(v, HIGHEST_NS) {
+            // The top bucket also holds everything beyond 100 s.
+            return Some(self.max_ns as f64);
         }
-        Some(self.max_ns as f64)
+        // The bucket's midpoint, so the error is at most half a bucket either way.
+        let v = self.counts.median_equivalent(v);
+        Some((v as f64).clamp(self.min_ns as f64, self.max_ns as f64))
     }
 
     pub fn summary(&self) -> Option<Summary> {
@@ -106,7 +91,7 @@ impl Histogram {
             p50: self.quantile_ns(0.5)? * 1e-9,
             p99: self.quantile_ns(0.99)? * 1e-9,
             max: self.max_ns as f64 * 1e-9,
-            samples: self.n,
+            samples: self.len(),
         })
     }
 }
@@ -123,6 +108,13 @@ pub struct RunStats {
     /// (counted only while commands flow, not before the first or during a timeout); lockstep:
     /// samples that had to be re-published because their command did not come in time.
     pub missed_cycles: u64,
+    /// realtime: periods skipped (not stepped, not published) after stalls longer than the bounded
+    /// catch-up (`realtime::CATCH_UP_MAX_PERIODS`).
+    pub skipped_cycles: u64,
+    /// realtime: samples not published because the publishing thread was 256 behind.
+    pub dropped_samples: u64,
+    /// realtime: late wake-ups of `realtime::STALL_REPORT_PERIODS` (10) periods or more.
+    pub stalls: u64,
     /// Wake-up time minus deadline (realtime only).
     pub jitter_s: Option<Summary>,
     /// Sample publish → receipt of the command carrying its stamp.
@@ -133,8 +125,11 @@ pub struct RunStats {
     pub commands_received: u64,
     /// Times the command stream went silent for longer than command_timeout_s (realtime).
     pub command_timeouts: u64,
-    /// Commands refused (non-finite voltage, undecodable).
+    /// Commands refused, all kinds (`refusals` has them by kind).
     pub refused_commands: u64,
+    /// Refused commands by kind: non-finite or out-of-range voltage, a second publisher, a stamp
+    /// that answers no published sample, an older or duplicate stamp, undecodable.
+    pub refusals: Refusals,
     /// lockstep: samples published again (every duplicate counts).
     pub resends: u64,
     pub plant_time_s: f64,
@@ -153,17 +148,19 @@ impl RunStats {
             None => "n/a".to_string(),
         };
         format!(
-            "{} stats: {} cycles ({:.3} s plant time, {:.0} steps/s), {} missed, jitter {}, latency {}, \
-             {} commands received, {} refused, {} timeouts, {} resends",
+            "{} stats: {} cycles ({:.3} s plant time, {:.0} steps/s), {} missed, {} skipped, jitter {}, latency {}, \
+             {} commands received, {} refused ({:?}), {} timeouts, {} resends",
             self.mode,
             self.cycles,
             self.plant_time_s,
             self.steps_per_s,
             self.missed_cycles,
+            self.skipped_cycles,
             us(self.jitter_s),
             us(self.latency_s),
             self.commands_received,
             self.refused_commands,
+            self.refusals,
             self.command_timeouts,
             self.resends
         )
@@ -191,6 +188,18 @@ mod tests {
     }
 
     #[test]
+    fn the_counters_are_allocated_once() {
+        let mut h = Histogram::new();
+        let counters = h.counts.distinct_values();
+        assert!(counters * 8 <= 32 * 1024, "{counters} counters");
+        for e in 0..=11 {
+            h.record(10i64.pow(e));
+        }
+        h.record(i64::MAX);
+        assert_eq!(h.counts.distinct_values(), counters, "recording never grows the histogram");
+    }
+
+    #[test]
     fn negative_and_huge_values_are_kept_in_range() {
         let mut h = Histogram::new();
         h.record(-5);
@@ -212,12 +221,16 @@ mod tests {
             rate_hz: 1000.0,
             cycles: 3,
             missed_cycles: 0,
+            skipped_cycles: 0,
+            dropped_samples: 0,
+            stalls: 0,
             jitter_s: None,
             latency_s: h.summary(),
             steps_per_s: 10.0,
             commands_received: 3,
             command_timeouts: 0,
             refused_commands: 0,
+            refusals: Refusals::default(),
             resends: 0,
             plant_time_s: 0.003,
             wall_time_s: 0.3,

@@ -12,11 +12,7 @@ use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-/// `rosgraph_msgs/Clock` as the test reads it.
-#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
-pub struct Clock {
-    pub clock: Time,
-}
+pub use feed_msgs::rosgraph_msgs::Clock;
 
 /// A scratch directory of this test process.
 pub fn scratch(test: &str) -> PathBuf {

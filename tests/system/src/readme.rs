@@ -2,125 +2,11 @@
 //!
 //! Between marker lines `<!-- BEGIN params feed_controller -->` and `<!-- END params feed_controller -->`
 //! (likewise `feed_plant_sim`, `feed_recorder`) the README holds `PARAMS.markdown()` of that node's
-//! parameter table; between `<!-- BEGIN topics -->` and `<!-- END topics -->` the topics table made
-//! from [`TOPICS`], the one list of topics the system tests also use. `readme_tables` (the bin)
-//! rewrites the sections in place; the `readme_tables` test fails with a diff when they are stale.
-
-use feed_msgs::msg::{ControllerState, DriveCommand, ReferenceProfile};
-use feed_msgs::rosgraph_msgs::Clock;
-use feed_msgs::sensor_msgs::JointState;
-use feed_msgs::std_msgs::Float64;
-use feed_msgs::RosMessage;
-
-/// A topic's QoS as the nodes use it (feed_ros::qos).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TopicQos {
-    /// `feed_ros::qos::reliable()`: reliable, keep-last 10, volatile (rclpy's default).
-    Reliable,
-    /// A loop's per-period input: published reliable (rclpy's default), the loop's subscriber
-    /// best-effort (`feed_ros::qos::loop_input`), the recorder's reliable.
-    LoopInput,
-    /// `/clock`: the publisher reliable keep-last 1 (matches rclpy's best-effort time source too).
-    Clock,
-}
-
-impl TopicQos {
-    pub fn describe(self) -> &'static str {
-        match self {
-            TopicQos::Reliable => "reliable, keep last 10, volatile (rclpy's default)",
-            TopicQos::LoopInput => {
-                "published reliable, keep last 10, volatile (rclpy's default); the loop's subscriber best-effort \
-                 (as SensorDataQoS: no acknowledgement per sample), feed_recorder's reliable"
-            }
-            TopicQos::Clock => "publisher reliable, keep last 1, volatile; matches best-effort and reliable subscribers",
-        }
-    }
-}
-
-/// One topic of the feed axis.
-#[derive(Clone, Copy, Debug)]
-pub struct Topic {
-    /// As the nodes name it (relative names resolve in the node's namespace).
-    pub name: &'static str,
-    /// `pkg/msg/Type`.
-    pub type_name: &'static str,
-    pub publisher: &'static str,
-    pub subscribers: &'static str,
-    pub qos: TopicQos,
-}
-
-impl Topic {
-    /// The absolute name in the root namespace.
-    pub fn absolute(&self) -> String {
-        if self.name.starts_with('/') {
-            self.name.to_string()
-        } else {
-            format!("/{}", self.name)
-        }
-    }
-}
-
-pub const REFERENCE_PROFILE: Topic = Topic {
-    name: "feed/reference_profile",
-    type_name: ReferenceProfile::TYPE_NAME,
-    publisher: "user",
-    subscribers: "feed_controller",
-    qos: TopicQos::Reliable,
-};
-pub const SETPOINT: Topic = Topic {
-    name: "feed/setpoint",
-    type_name: Float64::TYPE_NAME,
-    publisher: "user or robot stack",
-    subscribers: "feed_controller",
-    qos: TopicQos::Reliable,
-};
-pub const JOINT_STATES: Topic = Topic {
-    name: "feed/joint_states",
-    type_name: JointState::TYPE_NAME,
-    publisher: "feed_plant_sim (or a real drive)",
-    subscribers: "feed_controller, feed_recorder",
-    qos: TopicQos::LoopInput,
-};
-pub const COMMAND: Topic = Topic {
-    name: "feed/command",
-    type_name: DriveCommand::TYPE_NAME,
-    publisher: "feed_controller",
-    subscribers: "feed_plant_sim (or a real drive), feed_recorder",
-    qos: TopicQos::LoopInput,
-};
-pub const CONTROLLER_STATE: Topic = Topic {
-    name: "feed/controller_state",
-    type_name: ControllerState::TYPE_NAME,
-    publisher: "feed_controller",
-    subscribers: "anyone, feed_recorder",
-    qos: TopicQos::Reliable,
-};
-pub const CLOCK: Topic = Topic {
-    name: "/clock",
-    type_name: Clock::TYPE_NAME,
-    publisher: "feed_plant_sim in lockstep mode",
-    subscribers: "nodes with use_sim_time",
-    qos: TopicQos::Clock,
-};
-
-/// Every topic of the feed axis (INTERFACE.md's table), in the README's order.
-pub const TOPICS: &[Topic] = &[REFERENCE_PROFILE, SETPOINT, JOINT_STATES, COMMAND, CONTROLLER_STATE, CLOCK];
-
-/// The topics table in Markdown.
-pub fn topics_markdown() -> String {
-    let mut out = String::from("| topic | type | publisher → subscribers | QoS |\n|---|---|---|---|\n");
-    for t in TOPICS {
-        out.push_str(&format!(
-            "| `{}` | `{}` | {} → {} | {} |\n",
-            t.name,
-            t.type_name,
-            t.publisher,
-            t.subscribers,
-            t.qos.describe()
-        ));
-    }
-    out
-}
+//! parameter table; between `<!-- BEGIN topics -->` and `<!-- END topics -->` the topics table of
+//! `feed_msgs::topics`, the one definition of the topics the nodes, the tools and the system
+//! tests use; between `<!-- BEGIN precision -->` and `<!-- END precision -->` the precision table
+//! `feed_sim::precision::markdown()` computes. `readme_tables` (the bin) rewrites the sections in place; the `readme_tables` test
+//! fails with a diff when they are stale.
 
 /// One generated section: its marker key (`params feed_controller`, `topics`) and its text.
 #[derive(Clone, Debug)]
@@ -144,8 +30,10 @@ pub fn sections() -> Vec<Section> {
     vec![
         params(&feed_controller::params::PARAMS),
         params(&feed_plant_sim::PARAMS),
-        params(&feed_bag::recorder::PARAMS),
-        Section { key: "topics".into(), body: topics_markdown() },
+        params(&feed_bag::node::PARAMS),
+        Section { key: "topics".into(), body: feed_msgs::topics::markdown() },
+        // Computed by feed_sim (≈ 100 runs of 20 s): the figures are the code's, not typed.
+        Section { key: "precision".into(), body: feed_sim::precision::markdown() },
     ]
 }
 
@@ -282,14 +170,5 @@ mod tests {
         let d = diff("a\nb\nc\n", "a\nB\nc\n");
         assert!(d.contains("-    2 | b") && d.contains("+    2 | B"), "{d}");
         assert!(diff("a\n", "a\n").is_empty());
-    }
-
-    #[test]
-    fn topics_table_lists_every_interface_topic() {
-        let md = topics_markdown();
-        for t in ["feed/reference_profile", "feed/setpoint", "feed/joint_states", "feed/command", "feed/controller_state", "/clock"] {
-            assert!(md.contains(&format!("`{t}`")), "{t} missing:\n{md}");
-        }
-        assert!(md.contains("`feed_msgs/msg/DriveCommand`"));
     }
 }

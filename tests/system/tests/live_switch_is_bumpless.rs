@@ -6,7 +6,7 @@
 
 use feed_msgs::msg::{ControllerState, DriveCommand};
 use feed_system_tests::peer::Peer;
-use feed_system_tests::readme::{COMMAND, CONTROLLER_STATE};
+use feed_msgs::topics::{COMMAND, CONTROLLER_STATE};
 use feed_system_tests::{rig, scratch_dir};
 use ros2_client::ParameterValue;
 use std::time::Duration;

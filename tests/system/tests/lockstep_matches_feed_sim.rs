@@ -1,12 +1,13 @@
 //! feed_plant_sim (lockstep) + feed_controller over DDS reproduce feed_sim's library run of the same
-//! setup: every cycle's measured position equal within 1e-9 m (and the command within 1e-9 V).
+//! setup bit for bit: every cycle's measured position, command and reference have the same f64 bits
+//! (the same code in the same order, and CDR carries an f64 exactly).
 //! Twice: as started by default (domain 10), and in the one-CPU setup of the README (both nodes
 //! `cpu_affinity:=0`, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, best-effort loop inputs), watched by
 //! a peer on the default range (domain 15).
 
 use feed_msgs::msg::ControllerState;
 use feed_system_tests::peer::Peer;
-use feed_system_tests::readme::CONTROLLER_STATE;
+use feed_msgs::topics::CONTROLLER_STATE;
 use feed_system_tests::{rig, scratch_dir};
 use std::collections::BTreeMap;
 use std::time::Duration;
@@ -73,18 +74,15 @@ async fn check(domain: u16, name: &str, both: rig::Overrides<'_>, env: &[(&str, 
         }
     }
 
-    let (mut worst_pos, mut worst_cmd, mut worst_ref) = (0.0f64, 0.0f64, 0.0f64);
     for rec in &expected {
         let got = by_stamp
             .get(&rec.stamp_ns)
             .unwrap_or_else(|| panic!("no controller state stamped {} ns (sample {})", rec.stamp_ns, rec.stamp_ns / period_ns));
         let k = rec.stamp_ns / period_ns;
-        let dp = (got.position - rec.measured_m).abs();
-        let du = (got.command - rec.output.command_v).abs();
-        let dr = (got.reference - rec.output.reference_m).abs();
+        let bits = |a: f64, b: f64| a.to_bits() == b.to_bits();
         assert!(
-            dp <= 1e-9 && du <= 1e-9 && dr <= 1e-9,
-            "sample {k} (t = {:.3} s) differs from feed_sim: position {} vs {} m, command {} vs {} V, reference {} vs {} m",
+            bits(got.position, rec.measured_m) && bits(got.command, rec.output.command_v) && bits(got.reference, rec.output.reference_m),
+            "sample {k} (t = {:.3} s) differs from feed_sim: position {:e} vs {:e} m, command {:e} vs {:e} V, reference {:e} vs {:e} m",
             rec.stamp_ns as f64 * 1e-9,
             got.position,
             rec.measured_m,
@@ -94,9 +92,6 @@ async fn check(domain: u16, name: &str, both: rig::Overrides<'_>, env: &[(&str, 
             rec.output.reference_m
         );
         assert_eq!(got.controller, "pole_placement");
-        worst_pos = worst_pos.max(dp);
-        worst_cmd = worst_cmd.max(du);
-        worst_ref = worst_ref.max(dr);
     }
     // The run must have done something: the paper sine is being tracked with a few mm of error.
     let peak = expected.iter().map(|r| r.output.tracking_error_m.abs()).fold(0.0, f64::max);
@@ -105,9 +100,5 @@ async fn check(domain: u16, name: &str, both: rig::Overrides<'_>, env: &[(&str, 
     let stats = feed_system_tests::stats::PlantStats::read(&stats_path).unwrap();
     assert_eq!(stats.mode, "lockstep");
     assert_eq!(stats.cycles, steps as u64, "plant cycles");
-    eprintln!(
-        "{name}: {steps} samples equal; worst |Δposition| {worst_pos:e} m, |Δcommand| {worst_cmd:e} V, \
-         |Δreference| {worst_ref:e} m; {:.0} steps/s over DDS, {} resends",
-        stats.steps_per_s, stats.resends
-    );
+    eprintln!("{name}: {steps} samples bit-identical; {:.0} steps/s over DDS, {} resends", stats.steps_per_s, stats.resends);
 }

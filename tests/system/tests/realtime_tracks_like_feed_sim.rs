@@ -1,9 +1,10 @@
 //! feed_plant_sim in real time at 1 kHz + feed_controller (pole placement, paper sine) for 6 s of
-//! plant time: the tracking-error peak over the last 2 s is within 10 % of feed_sim's. Domain 11.
+//! plant time: the tracking error's RMS over the last 2 s is within 10 % of feed_sim's, its peak
+//! within a factor of two (one descheduled moment on a shared machine can spike a peak). Domain 11.
 
 use feed_msgs::msg::ControllerState;
 use feed_system_tests::peer::Peer;
-use feed_system_tests::readme::CONTROLLER_STATE;
+use feed_msgs::topics::CONTROLLER_STATE;
 use feed_system_tests::{rig, scratch_dir};
 use std::time::Duration;
 

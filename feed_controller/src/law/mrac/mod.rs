@@ -38,12 +38,14 @@
 //!
 //! Units are the paper's: position in mm, command in V, time in s.
 
+pub mod least_squares;
 mod paper;
 mod rd3;
 mod zoh;
 
+pub use least_squares::LeastSquaresConfig;
 pub use paper::{MracPaper, MracPaperConfig};
-pub use rd3::{rd3_matching_parameters, MatchingParameters, MracRd3, MracRd3Config};
+pub use rd3::{rd3_matching_parameters, AdaptationLaw, GuardFallback, MatchingParameters, MracRd3, MracRd3Config};
 
 /// Capacity of the fixed-size `theta_initial` array of both configurations (rd3 has 6 values,
 /// the paper scheme 4). `theta_initial_len = 0` means "all zeros".

@@ -1,13 +1,13 @@
 //! The paper's MRAC scheme as written (Eq. 17–22): see the module documentation of `law::mrac`.
 
-use nalgebra::{Matrix1, Vector1, Vector2, Vector4};
+use nalgebra::{Complex, Matrix1, Vector1, Vector2, Vector4};
 
 use super::zoh::{unity_dc_lowpass, zoh, Zoh};
 use super::{
     check, check_period, initial_theta, project_onto_ball, validate_common, DerivativeFilter,
     MracConfigError, DEFAULT_THETA_NORM_MAX, MRAC_THETA_CAPACITY,
 };
-use crate::law::{ControlLaw, LawOutput, ReferenceMm};
+use crate::law::{step_over_gap, ControlLaw, LawOutput, ReferenceMm};
 
 /// Number of adaptive parameters `θ = [c0, c1, d0, d1]`.
 const THETA_LEN: usize = 4;
@@ -58,6 +58,14 @@ impl Default for MracPaperConfig {
 }
 
 impl MracPaperConfig {
+    /// The reference model M(jω) = a0/((jω)² + a1·jω + a0) at `w_rad_s`. A law that follows it
+    /// tracks a sine of amplitude A with the error amplitude A·|1 − M(jω)|.
+    pub fn reference_model_response(&self, w_rad_s: f64) -> Complex<f64> {
+        let s = Complex::new(0.0, w_rad_s);
+        let (a1, a0) = (self.reference_model_a1, self.reference_model_a0);
+        Complex::from(a0) / (s * s + s * a1 + a0)
+    }
+
     /// Checks every field; the first violation is returned.
     pub fn validate(&self) -> Result<(), MracConfigError> {
         validate_common(
@@ -199,6 +207,11 @@ impl MracPaper {
         self.model_state[0]
     }
 
+    /// Reference-model velocity ẏm [mm/s] at the last `update`.
+    pub fn reference_model_velocity_mm_s(&self) -> f64 {
+        self.model_state[1]
+    }
+
     /// Model error e0 = y − ym [mm] of the last `update`.
     pub fn model_error_mm(&self) -> f64 {
         self.e0_mm
@@ -276,6 +289,19 @@ impl ControlLaw for MracPaper {
         self.last_applied_v = u_v;
         self.pending_align = Some((velocity_mm_s, acceleration_mm_s2, u_v));
     }
+
+    /// The reference model, the regressor filters and the derivative filter step over each
+    /// missing period (position and reference interpolated, the u-filter on the held command);
+    /// θ does not adapt over the gap.
+    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm) {
+        if !self.primed || self.pending_align.is_some() || !y_mm.is_finite() || !r.position.is_finite() {
+            return;
+        }
+        let (from, u, adapting) = ((self.y_mm, self.r_mm), self.last_applied_v, self.adaptation_enabled);
+        self.adaptation_enabled = false;
+        step_over_gap(self, missing, from, y_mm, r, u);
+        self.adaptation_enabled = adapting;
+    }
 }
 
 impl MracPaper {
@@ -318,7 +344,7 @@ impl MracPaper {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::law::mrac::test_plant::{run_sine, Friction, SineRun};
+    use crate::law::mrac::test_plant::{assert_model_error_converges, assert_tracks_as_its_model, run_sine, Friction, SineRun};
 
     /// Eq. 19's real part of N(jω) = M(jω)·(jω + a), computed from complex arithmetic.
     fn re_n(a0: f64, a1: f64, a: f64, w: f64) -> f64 {
@@ -435,12 +461,14 @@ mod tests {
         println!("paper, no friction: {run}");
         assert!(run.model_error_peak_last_2s_mm <= 0.01, "{run}");
         // Any law that follows M(s) has |r − y| = 50·|1 − M(j4π)| at 2 Hz (errata: 3.46 mm).
-        let m = crate::law::mrac::test_plant::model_gain_error(600.0, 108_900.0, None, 4.0 * std::f64::consts::PI);
-        assert!((run.tracking_error_peak_last_2s_mm - 50.0 * m).abs() < 0.05, "{run}, expected {}", 50.0 * m);
-        assert!((run.tracking_error_peak_last_2s_mm - 3.46).abs() < 0.05, "{run}");
+        // Any law that follows M(s) has |r − y| = 50·|1 − M(j4π)| at 2 Hz (errata: 3.459 mm).
+        let expected_mm = assert_tracks_as_its_model(&run, |w| MracPaperConfig::default().reference_model_response(w));
+        assert!((expected_mm - 3.459).abs() < 5e-4, "{expected_mm}");
         assert!(run.theta_norm_max < DEFAULT_THETA_NORM_MAX / 10.0, "projection would bind: {run}");
-        // Errata: |e0| falls below 0.1 mm for good at ≈ 1.6 s.
-        assert!((1.3..1.9).contains(&run.last_model_error_above_s[0]), "{run}");
+        assert_model_error_converges(&run);
+        // Regression value, not an independent figure: this implementation's |e0| falls below
+        // 0.1 mm for good at 1.60 s on this plant (the README's table, through feed_sim, agrees).
+        assert!((1.59..1.61).contains(&run.last_model_error_above_s[0]), "{run}");
     }
 
     #[test]
@@ -487,12 +515,5 @@ mod tests {
         let run = run_sine_on(&mut feed_plant_sim(Friction::Paper), &mut law, 60.0, |l| l.theta().to_vec());
         println!("paper on feed_plant_sim, friction: {run}");
         assert!(run.model_error_peak_last_2s_mm < 5.0 && run.theta_norm_max < DEFAULT_THETA_NORM_MAX, "{run}");
-    }
-
-    #[test]
-    fn ns_per_update() {
-        let mut law = MracPaper::new(&MracPaperConfig::default(), 1e-3);
-        let ns = crate::law::mrac::test_plant::ns_per_step(&mut law);
-        println!("paper: {ns:.1} ns per update+applied");
     }
 }

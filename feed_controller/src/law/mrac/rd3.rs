@@ -1,14 +1,16 @@
 //! Direct MRAC for the relative-degree-3 position plant (Ioannou & Sun, normalised gradient with a
 //! bilinear parametric model): see the module documentation of `law::mrac`.
 
-use nalgebra::{Matrix2, Matrix5, SMatrix, Vector2, Vector3, Vector5, Vector6};
+use nalgebra::{Complex, Matrix2, Matrix3, Matrix5, SMatrix, SVector, Vector2, Vector3, Vector5, Vector6};
 
+use super::least_squares::{LeastSquares, LeastSquaresConfig, LS_LEN};
 use super::zoh::{poly_from_real_poles, unity_dc_lowpass, zoh, Zoh};
+use crate::law::friction_compensation::motion_sign;
 use super::{
     check, check_period, initial_theta, project_onto_ball, validate_common, DerivativeFilter,
     MracConfigError, DEFAULT_THETA_NORM_MAX, MRAC_THETA_CAPACITY,
 };
-use crate::law::{ControlLaw, LawOutput, ReferenceMm};
+use crate::law::{step_over_gap, ControlLaw, LawOutput, ReferenceMm};
 
 /// `θ = [c0, θ1 (2), θ3, θ2 (2)]`, the order of the regressor `ω = [r, ω1, y, ω2]`.
 const THETA_LEN: usize = 6;
@@ -45,7 +47,72 @@ pub struct MracRd3Config {
     pub rho_gain: f64,
     /// ρ(0) [mrac.rd3.rho_initial, default 0.03224 = half of ρ* = kp/km].
     pub rho_initial: f64,
+    /// [mrac.adaptation_law, default gradient].
+    pub adaptation_law: AdaptationLaw,
+    /// Coulomb regressors (least squares only) [mrac.friction_regressor, default false].
+    pub friction_regressor: bool,
+    /// [mrac.ls.*].
+    pub least_squares: LeastSquaresConfig,
+    /// Divergence guard bound on |e0| [mm] (least squares only; 0 = off) [mrac.guard.model_error_max_m].
+    pub guard_model_error_max_mm: f64,
+    /// [mrac.guard.fallback].
+    pub guard_fallback: GuardFallback,
+    /// θ*, ρ* of the nominal model: the least-squares scales and the guard's fallback point
+    /// (`None`: computed for the paper's model).
+    pub nominal: Option<MatchingParameters>,
 }
+
+/// `mrac.adaptation_law`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum AdaptationLaw {
+    Gradient,
+    LeastSquares,
+}
+
+impl AdaptationLaw {
+    pub fn name(self) -> &'static str {
+        match self {
+            AdaptationLaw::Gradient => "gradient",
+            AdaptationLaw::LeastSquares => "least_squares",
+        }
+    }
+    pub fn from_name(name: &str) -> Option<AdaptationLaw> {
+        match name {
+            "gradient" => Some(AdaptationLaw::Gradient),
+            "least_squares" => Some(AdaptationLaw::LeastSquares),
+            _ => None,
+        }
+    }
+}
+
+/// `mrac.guard.fallback`: where the divergence guard takes the law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum GuardFallback {
+    /// Least squares restarted from θ* of the nominal model (P = I, friction terms 0).
+    WarmStart,
+    /// The gradient law from θ*, ρ* (until reconfigured or reset).
+    Gradient,
+}
+
+impl GuardFallback {
+    pub fn name(self) -> &'static str {
+        match self {
+            GuardFallback::WarmStart => "warm_start",
+            GuardFallback::Gradient => "gradient",
+        }
+    }
+    pub fn from_name(name: &str) -> Option<GuardFallback> {
+        match name {
+            "warm_start" => Some(GuardFallback::WarmStart),
+            "gradient" => Some(GuardFallback::Gradient),
+            _ => None,
+        }
+    }
+}
+
+/// The paper's plant, for a configuration that names no nominal model.
+const PAPER_KP: f64 = 7_021_589.65;
+const PAPER_DEN: [f64; 3] = [0.0, 35_284.37, 67.3];
 
 impl Default for MracRd3Config {
     fn default() -> Self {
@@ -62,6 +129,12 @@ impl Default for MracRd3Config {
             adaptation_gains: [0.2, 20.0, 20.0, 0.2, 0.2, 0.2],
             rho_gain: 2.0,
             rho_initial: 0.03224,
+            adaptation_law: AdaptationLaw::Gradient,
+            friction_regressor: false,
+            least_squares: LeastSquaresConfig::default(),
+            guard_model_error_max_mm: 20.0,
+            guard_fallback: GuardFallback::WarmStart,
+            nominal: None,
         }
     }
 }
@@ -86,7 +159,22 @@ impl MracRd3Config {
         }
         check("mrac.rd3.rho_gain", self.rho_gain, self.rho_gain >= 0.0, "must be ≥ 0")?;
         check("mrac.rd3.rho_initial", self.rho_initial, self.rho_initial.abs() <= self.theta_norm_max, "must be finite, |ρ(0)| ≤ mrac.theta_norm_max")?;
+        let ls = &self.least_squares;
+        check("mrac.ls.forgetting_per_ms", ls.forgetting_per_ms, ls.forgetting_per_ms > 0.0 && ls.forgetting_per_ms <= 1.0, "must be in (0, 1]")?;
+        check("mrac.ls.trace_max", ls.trace_max, ls.trace_max > 0.0, "must be > 0")?;
+        check("mrac.ls.dead_zone_v", ls.dead_zone_v, ls.dead_zone_v >= 0.0, "must be ≥ 0")?;
+        check("mrac.ls.c0_min", ls.c0_min, ls.c0_min > 0.0 && ls.c0_min < ls.c0_max, "must be > 0 and below mrac.ls.c0_max")?;
+        check("mrac.ls.c0_max", ls.c0_max, ls.c0_max > 0.0, "must be > 0")?;
+        check("mrac.guard.model_error_max_m", self.guard_model_error_max_mm, self.guard_model_error_max_mm >= 0.0, "must be ≥ 0 (0 = off)")?;
         Ok(())
+    }
+
+    /// The reference model Wm(jω) = M(jω)·pm/(jω + pm) at `w_rad_s`. A law that follows it tracks
+    /// a sine of amplitude A with the error amplitude A·|1 − Wm(jω)|.
+    pub fn reference_model_response(&self, w_rad_s: f64) -> Complex<f64> {
+        let s = Complex::new(0.0, w_rad_s);
+        let [d0, d1, d2] = self.wm_denominator();
+        Complex::from(self.km()) / (s * s * s + s * s * d2 + s * d1 + d0)
     }
 
     /// Denominator of Wm = a0·pm / ((s² + a1 s + a0)(s + pm)), ascending, leading 1 implied.
@@ -202,6 +290,22 @@ pub struct MracRd3 {
     /// (velocity, acceleration, u) of an `align` that completes at the next `update`, on that
     /// sample's measurement.
     pending_align: Option<(f64, f64, f64)>,
+    // Least squares (see `least_squares`).
+    configured_law: AdaptationLaw,
+    law: AdaptationLaw,
+    friction_regressor: bool,
+    ls: LeastSquares,
+    /// Friction parameters [Fc, −Fc·θ1] and their regressor at this sample [g, α/Λ·g].
+    theta_f: Vector3<f64>,
+    omega_f: Vector3<f64>,
+    /// 1/Λ filter on g, and Wm on [g (held), α/Λ·g (sampled)].
+    g_filter: Vector2<f64>,
+    wm_f: Matrix3<f64>,
+    nominal: MatchingParameters,
+    guard_max_mm: f64,
+    guard_fallback: GuardFallback,
+    guard_trips: u64,
+    fallback_active: bool,
 }
 
 impl MracRd3 {
@@ -224,7 +328,24 @@ impl MracRd3 {
         let pf = cfg.filter_pole;
         let [l0, l1] = poly_from_real_poles([pf, pf]);
         let inv_lambda = zoh(&Matrix2::new(0.0, 1.0, -l0, -l1), &Vector2::new(0.0, 1.0), dt_s)?;
-        let theta_initial = initial_theta::<THETA_LEN>(&cfg.theta_initial, cfg.theta_initial_len);
+        let mut theta_initial = initial_theta::<THETA_LEN>(&cfg.theta_initial, cfg.theta_initial_len);
+        if cfg.adaptation_law == AdaptationLaw::LeastSquares {
+            theta_initial[0] = theta_initial[0].clamp(cfg.least_squares.c0_min, cfg.least_squares.c0_max);
+        }
+        let nominal = match cfg.nominal {
+            Some(m) => m,
+            None => rd3_matching_parameters(PAPER_KP, PAPER_DEN, cfg)?,
+        };
+        let t = nominal.theta;
+        // Friction parameters [Fc, −Fc·θ1] scaled for Fc of a few tenths of a volt.
+        let fc_scale = 0.3;
+        let scale = [t[0], t[1], t[2], t[3], t[4], t[5], fc_scale, fc_scale * t[1], fc_scale * t[2]];
+        let active = if cfg.friction_regressor { LS_LEN } else { THETA_LEN };
+        // Directions the reference does not excite relax to θ* of the nominal model and to a
+        // Coulomb amplitude of fc_scale (the middle of what the friction regressor expects).
+        let anchor = [t[0], t[1], t[2], t[3], t[4], t[5], fc_scale, -fc_scale * t[1], -fc_scale * t[2]];
+        let w = super::least_squares::FRICTION_PRIOR_WEIGHT;
+        let prior_weight = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, w, w, w];
         Ok(MracRd3 {
             dt_s,
             filter_pole: pf,
@@ -255,7 +376,66 @@ impl MracRd3 {
             last_applied_v: 0.0,
             primed: false,
             pending_align: None,
+            configured_law: cfg.adaptation_law,
+            law: cfg.adaptation_law,
+            friction_regressor: cfg.friction_regressor,
+            ls: LeastSquares::new(&cfg.least_squares, &scale, &anchor, &prior_weight, dt_s, active),
+            theta_f: Vector3::zeros(),
+            omega_f: Vector3::zeros(),
+            g_filter: Vector2::zeros(),
+            wm_f: Matrix3::zeros(),
+            nominal,
+            guard_max_mm: cfg.guard_model_error_max_mm,
+            guard_fallback: cfg.guard_fallback,
+            guard_trips: 0,
+            fallback_active: false,
         })
+    }
+
+    /// The adaptation law running now (the gradient law after a guard fallback to it).
+    pub fn adaptation_law(&self) -> AdaptationLaw {
+        self.law
+    }
+
+    /// Times the divergence guard tripped since the law was built.
+    pub fn guard_trips(&self) -> u64 {
+        self.guard_trips
+    }
+
+    /// Whether the law runs on the guard's fallback (until reconfigured or reset).
+    pub fn fallback_active(&self) -> bool {
+        self.fallback_active
+    }
+
+    /// Friction parameters [Fc, −Fc·θ1] of the least-squares law.
+    pub fn friction_theta(&self) -> &[f64] {
+        self.theta_f.as_slice()
+    }
+
+    /// Least squares' last prediction error z − θᵀψ [V].
+    pub fn prediction_error_v(&self) -> f64 {
+        self.ls.prediction_error_v()
+    }
+
+    fn uses_friction_terms(&self) -> bool {
+        self.friction_regressor && self.law == AdaptationLaw::LeastSquares
+    }
+
+    /// The divergence guard: back to θ* (and, if so configured, to the gradient law), the
+    /// reference model onto the plant so the error restarts from 0.
+    fn trip_guard(&mut self, y_mm: f64) {
+        self.guard_trips += 1;
+        self.fallback_active = true;
+        self.theta = Vector6::from(self.nominal.theta);
+        self.rho = self.nominal.rho;
+        self.theta_f = Vector3::zeros();
+        self.ls.reset_covariance();
+        if self.guard_fallback == GuardFallback::Gradient {
+            self.law = AdaptationLaw::Gradient;
+        }
+        let (v, a) = (self.derivatives.velocity_mm_s(), self.derivatives.acceleration_mm_s2());
+        self.align_model(y_mm, v, a);
+        self.e0_mm = 0.0;
     }
 
     /// θ = [c0, θ1(2), θ3, θ2(2)].
@@ -277,11 +457,26 @@ impl MracRd3 {
     pub fn reset_adaptation(&mut self) {
         self.theta = Vector6::from(self.theta_initial);
         self.rho = self.rho_initial;
+        self.theta_f = Vector3::zeros();
+        self.ls.reset_covariance();
+        self.law = self.configured_law;
+        self.fallback_active = false;
     }
 
     /// Reference-model output ym = Wm·r [mm] at the last `update`.
     pub fn reference_model_output_mm(&self) -> f64 {
         self.model_state[0]
+    }
+
+    /// Reference-model velocity ẏm [mm/s] and acceleration ÿm [mm/s²] at the last `update`.
+    pub fn reference_model_motion_mm(&self) -> (f64, f64) {
+        (self.model_state[1], self.model_state[2])
+    }
+
+    /// Whether the law compensates Coulomb friction itself (least squares with the friction
+    /// regressor): the supervisor's friction compensation then stays out of its way.
+    pub fn compensates_friction(&self) -> bool {
+        self.uses_friction_terms()
     }
 
     /// Model error e0 = y − ym [mm] of the last `update`.
@@ -296,11 +491,33 @@ impl MracRd3 {
 
     /// One Euler step of θ̇ = Γ(ε·φ − σθ), ρ̇ = γ(ε·ξ − σρ) (sgn kp = +1), then the projection.
     fn adapt(&mut self) {
+        if self.law == AdaptationLaw::LeastSquares {
+            self.adapt_least_squares();
+            return;
+        }
         let theta_dot = (self.phi * self.epsilon - self.theta * self.leakage).component_mul(&self.gains);
         self.theta += theta_dot * self.dt_s;
         self.rho += self.rho_gain * (self.epsilon * self.xi - self.leakage * self.rho) * self.dt_s;
         project_onto_ball(self.theta.as_mut_slice(), self.theta_norm_max);
         self.rho = self.rho.clamp(-self.theta_norm_max, self.theta_norm_max);
+    }
+
+    /// One RLS step on `Wm·u = θᵀψ` (+ the Coulomb terms), all signals of this sample.
+    fn adapt_least_squares(&mut self) {
+        let bank = self.wm_bank.row(0);
+        let z = bank[WM_BANK_SAMPLED];
+        let f = self.wm_f.row(0);
+        let psi = SVector::<f64, LS_LEN>::from([self.y_mm, bank[0], bank[1], bank[2], bank[3], bank[4], f[0], f[1], f[2]]);
+        let mut theta = SVector::<f64, LS_LEN>::from([
+            self.theta[0], self.theta[1], self.theta[2], self.theta[3], self.theta[4], self.theta[5],
+            self.theta_f[0], self.theta_f[1], self.theta_f[2],
+        ]);
+        self.ls.update(&mut theta, z, &psi);
+        project_onto_ball(&mut theta.as_mut_slice()[..THETA_LEN], self.theta_norm_max);
+        self.theta = theta.fixed_rows::<THETA_LEN>(0).into_owned();
+        self.theta_f = theta.fixed_rows::<3>(THETA_LEN).into_owned();
+        // ρ has no role in this law; report the one its c0 implies (ρ* = 1/c0*).
+        self.rho = 1.0 / self.theta[0];
     }
 }
 
@@ -340,8 +557,27 @@ impl ControlLaw for MracRd3 {
         if let Some((v, a, _)) = pending_align {
             self.align_model(y_mm, v, a);
         }
+        if self.friction_regressor {
+            // g is the hard sign of the reference-model velocity (a smoothed sign diverged).
+            let g = motion_sign(self.model_state[1], self.model_state[2]);
+            let (fa, fb) = self.alpha_over_lambda(&self.g_filter);
+            if self.primed {
+                for (col, now) in [(1, fa), (2, fb)] {
+                    let then = self.omega_f[col];
+                    let x = self.wm_f.column(col).into_owned();
+                    self.wm_f.set_column(col, &self.wm.step_ramp(&x, then, now));
+                }
+            }
+            self.omega_f = Vector3::new(g, fa, fb);
+        }
         let ym = self.model_state[0];
         self.e0_mm = y_mm - ym;
+        if self.configured_law == AdaptationLaw::LeastSquares
+            && self.guard_max_mm > 0.0
+            && (!(self.e0_mm.abs() <= self.guard_max_mm) || !self.theta.iter().all(|v| v.is_finite()))
+        {
+            self.trip_guard(y_mm);
+        }
         // φ = −Wm·ω: its r-component is −ym.
         let bank = self.wm_bank.row(0);
         self.phi = -Vector6::new(ym, bank[0], bank[1], bank[2], bank[3], bank[4]);
@@ -349,7 +585,8 @@ impl ControlLaw for MracRd3 {
         self.xi = self.theta.dot(&self.phi) + uf;
         let m2 = 1.0 + self.phi.norm_squared() + uf * uf;
         self.epsilon = (self.e0_mm - self.rho * self.xi) / m2;
-        self.output(self.theta.dot(&omega))
+        let friction = if self.uses_friction_terms() { self.theta_f.dot(&self.omega_f) } else { 0.0 };
+        self.output(self.theta.dot(&omega) + friction)
     }
 
     /// Adapts (unless frozen or saturated) and advances the u-filter and uf with the applied
@@ -358,8 +595,15 @@ impl ControlLaw for MracRd3 {
         if !self.sample_valid || !u_applied_v.is_finite() {
             return;
         }
-        if self.adaptation_enabled && !saturated {
+        // Least squares' input-error model holds for the applied command, saturated or not.
+        if self.adaptation_enabled && (!saturated || self.law == AdaptationLaw::LeastSquares) {
             self.adapt();
+        }
+        if self.friction_regressor {
+            let g = self.omega_f[0];
+            self.g_filter = self.inv_lambda.step_held(&self.g_filter, g);
+            let x = self.wm_f.column(0).into_owned();
+            self.wm_f.set_column(0, &self.wm.step_held(&x, g));
         }
         self.u_filter = self.inv_lambda.step_held(&self.u_filter, u_applied_v);
         let mut uf = self.wm_bank.column_mut(WM_BANK_SAMPLED);
@@ -388,9 +632,71 @@ impl ControlLaw for MracRd3 {
         self.last_applied_v = u_v;
         self.pending_align = Some((velocity_mm_s, acceleration_mm_s2, u_v));
     }
+
+    /// The reference model, the regressor filters and the derivative filter step over each
+    /// missing period (position and reference interpolated, the u-filter on the held command);
+    /// θ does not adapt over the gap.
+    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm) {
+        if !self.primed || self.pending_align.is_some() || !y_mm.is_finite() || !r.position.is_finite() {
+            return;
+        }
+        let (from, u, adapting) = ((self.y_mm, self.r_mm), self.last_applied_v, self.adaptation_enabled);
+        self.adaptation_enabled = false;
+        step_over_gap(self, missing, from, y_mm, r, u);
+        self.adaptation_enabled = adapting;
+    }
 }
 
 impl MracRd3 {
+    /// A re-configured law (another adaptation law, its settings, the guard) takes over the
+    /// regressor filters, the reference model and the friction regressor's filters of `old`
+    /// when both use the same filters (rate, Λ, Wm): they describe the plant's true history,
+    /// where `align` could only guess a steady state (with friction, a least-squares law started
+    /// on guessed filters and P(0) took a 30 mm transient from a running gradient law). θ starts
+    /// from `mrac.theta_initial` as any re-tuned law does. Returns whether it carried over.
+    pub fn carry_over(&mut self, old: &MracRd3) -> bool {
+        let same_filters = self.dt_s == old.dt_s && self.filter_pole == old.filter_pole && self.wm == old.wm;
+        if !same_filters || !old.primed {
+            return false;
+        }
+        self.model_state = old.model_state;
+        self.wm_bank = old.wm_bank;
+        self.u_filter = old.u_filter;
+        self.y_filter = old.y_filter;
+        self.derivatives = old.derivatives;
+        self.omega = old.omega;
+        self.e0_mm = old.e0_mm;
+        self.y_mm = old.y_mm;
+        self.r_mm = old.r_mm;
+        self.sample_valid = old.sample_valid;
+        self.last_applied_v = old.last_applied_v;
+        self.primed = old.primed;
+        self.pending_align = old.pending_align;
+        self.g_filter = old.g_filter;
+        self.wm_f = old.wm_f;
+        self.omega_f = old.omega_f;
+        if !(self.friction_regressor && old.friction_regressor) {
+            // The friction filters of a law without the regressor never ran.
+            self.g_filter = Vector2::zeros();
+            self.wm_f = Matrix3::zeros();
+            self.omega_f = Vector3::zeros();
+        }
+        true
+    }
+
+    /// Least squares taking over the axis again after another law ran: its estimate is stale
+    /// (it did not adapt meanwhile, and its covariance still claims the confidence of then), so a
+    /// warm-started law restarts from θ(0) = θ* with P(0); a law started from θ(0) = 0 keeps
+    /// its estimate (better than none).
+    pub fn restart_stale_estimate(&mut self) {
+        if self.configured_law == AdaptationLaw::LeastSquares && self.theta_initial.iter().any(|v| *v != 0.0) {
+            let (trips, fallback) = (self.guard_trips, self.fallback_active);
+            self.reset_adaptation();
+            self.guard_trips = trips;
+            self.fallback_active = fallback;
+        }
+    }
+
     /// Reference model onto the plant: ym = y, ẏm = v, ÿm = a.
     fn align_model(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64) {
         self.model_state = Vector3::new(y_mm, velocity_mm_s, acceleration_mm_s2);
@@ -417,6 +723,9 @@ impl MracRd3 {
             self.wm_bank[(0, i)] = self.omega[i + 1];
         }
         self.wm_bank[(0, WM_BANK_SAMPLED)] = u_v;
+        self.g_filter = Vector2::zeros();
+        self.wm_f = Matrix3::zeros();
+        self.omega_f = Vector3::zeros();
         self.derivatives.align(y_mm, velocity_mm_s, acceleration_mm_s2);
         self.y_mm = y_mm;
         self.r_mm = y_mm;
@@ -437,14 +746,18 @@ impl MracRd3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::law::mrac::test_plant::{model_gain_error, run_sine, run_with_disturbance, Friction};
+    use crate::law::mrac::test_plant::{assert_model_error_converges, assert_tracks_as_its_model, run_sine, run_with_disturbance, Friction};
 
-    const KP: f64 = 7_021_589.65;
-    const PLANT_DEN: [f64; 3] = [0.0, 35_284.37, 67.3];
+    use crate::law::mrac::test_plant::PLANT;
+
+    const KP: f64 = PLANT.gain;
+    fn plant_den() -> [f64; 3] {
+        PLANT.position_denominator()
+    }
 
     #[test]
     fn matching_parameters_from_the_matching_equation() {
-        let m = rd3_matching_parameters(KP, PLANT_DEN, &MracRd3Config::default()).unwrap();
+        let m = rd3_matching_parameters(KP, plant_den(), &MracRd3Config::default()).unwrap();
         let errata = [15.509, -5.109, -16.557, -70.732, 106.624, 55.222];
         for (got, want) in m.theta.iter().zip(errata) {
             // the errata prints 3 decimals
@@ -461,13 +774,13 @@ mod tests {
         // evaluated at several s equals Wm(s).
         use nalgebra::Complex;
         let cfg = MracRd3Config::default();
-        let m = rd3_matching_parameters(KP, PLANT_DEN, &cfg).unwrap();
+        let m = rd3_matching_parameters(KP, plant_den(), &cfg).unwrap();
         let t = m.theta;
         let pf = cfg.filter_pole;
         for w in [0.5, 12.566, 100.0, 1000.0, 5000.0] {
             let s = Complex::new(0.3, w);
             let lam = (s + pf) * (s + pf);
-            let rp = s * s * s + s * s * PLANT_DEN[2] + s * PLANT_DEN[1] + PLANT_DEN[0];
+            let rp = s * s * s + s * s * plant_den()[2] + s * plant_den()[1] + plant_den()[0];
             let a1 = s * (t[1] * pf) + t[2] * pf * pf;
             let a2 = s * (t[4] * pf) + t[5] * pf * pf;
             let closed = lam * (t[0] * KP) / ((lam - a1) * rp - (a2 + lam * t[3]) * KP);
@@ -545,7 +858,7 @@ mod tests {
 
     #[test]
     fn bumpless_switch_in_closed_loop() {
-        let m = rd3_matching_parameters(KP, PLANT_DEN, &MracRd3Config::default()).unwrap();
+        let m = rd3_matching_parameters(KP, plant_den(), &MracRd3Config::default()).unwrap();
         let mut cfg = MracRd3Config { adaptation_enabled: false, rho_initial: m.rho, ..Default::default() };
         cfg.theta_initial = m.theta;
         cfg.theta_initial_len = 6;
@@ -561,7 +874,7 @@ mod tests {
 
     #[test]
     fn at_theta_star_the_loop_is_the_model_without_adapting() {
-        let m = rd3_matching_parameters(KP, PLANT_DEN, &MracRd3Config::default()).unwrap();
+        let m = rd3_matching_parameters(KP, plant_den(), &MracRd3Config::default()).unwrap();
         let mut cfg = MracRd3Config { adaptation_enabled: false, rho_initial: m.rho, ..Default::default() };
         cfg.theta_initial = m.theta;
         cfg.theta_initial_len = 6;
@@ -578,12 +891,14 @@ mod tests {
         let run = run_sine(&mut law, 20.0, Friction::Off, |l| l.theta().to_vec());
         println!("rd3, no friction: {run}, ρ = {:.5}", law.rho());
         assert!(run.model_error_peak_last_2s_mm <= 0.01, "{run}");
-        let m = model_gain_error(600.0, 108_900.0, Some(1000.0), 4.0 * std::f64::consts::PI);
-        assert!((run.tracking_error_peak_last_2s_mm - 50.0 * m).abs() < 0.05, "{run}, expected {}", 50.0 * m);
-        assert!((run.tracking_error_peak_last_2s_mm - 4.09).abs() < 0.05, "{run}");
+        // Any law that follows Wm(s) has |r − y| = 50·|1 − Wm(j4π)| at 2 Hz (errata: 4.087 mm).
+        let expected_mm = assert_tracks_as_its_model(&run, |w| MracRd3Config::default().reference_model_response(w));
+        assert!((expected_mm - 4.087).abs() < 5e-4, "{expected_mm}");
         assert!(run.theta_norm_max < DEFAULT_THETA_NORM_MAX / 2.0, "projection would bind: {run}");
-        // Errata: |e0| falls below 0.1 mm for good at ≈ 2.7 s.
-        assert!((2.4..3.0).contains(&run.last_model_error_above_s[0]), "{run}");
+        assert_model_error_converges(&run);
+        // Regression value, not an independent figure: this implementation's |e0| falls below
+        // 0.1 mm for good at 2.73 s on this plant (the README's table, through feed_sim, agrees).
+        assert!((2.72..2.74).contains(&run.last_model_error_above_s[0]), "{run}");
     }
 
     #[test]
@@ -621,12 +936,5 @@ mod tests {
         let run = run_sine_on(&mut feed_plant_sim(Friction::Paper), &mut law, 60.0, |l| l.theta().to_vec());
         println!("rd3 on feed_plant_sim, friction: {run}");
         assert!(run.model_error_peak_last_2s_mm < 5.0 && run.theta_norm_max < DEFAULT_THETA_NORM_MAX, "{run}");
-    }
-
-    #[test]
-    fn ns_per_update() {
-        let mut law = MracRd3::new(&MracRd3Config::default(), 1e-3);
-        let ns = crate::law::mrac::test_plant::ns_per_step(&mut law);
-        println!("rd3: {ns:.1} ns per update+applied");
     }
 }

@@ -4,15 +4,17 @@
 
 use std::fmt;
 
-use nalgebra::{Complex, Matrix3, Vector3};
+use nalgebra::{Complex, Vector3};
+
+use feed_model::{LengthUnit, Millimetre};
 
 use super::zoh::{zoh, Zoh};
+use crate::design::{PlantModel, StateSpace3};
 use crate::law::{ControlLaw, ReferenceMm};
 
-const PLANT_GAIN: f64 = 7_021_589.65;
-const PLANT_A1: f64 = 67.3;
-const PLANT_A0: f64 = 35_284.37;
-const U_MAX_V: f64 = 10.0;
+/// The identified plant, as the nominal model of the laws.
+pub(crate) const PLANT: PlantModel = PlantModel::PAPER;
+const U_MAX_V: f64 = PLANT.command_limit_v;
 const QUANTUM_MM: f64 = 1e-3;
 pub(crate) const DT_S: f64 = 1e-3;
 /// Friction is a function of velocity: integrate it in 10 sub-steps per control period.
@@ -38,8 +40,7 @@ pub(crate) struct TestPlant {
 
 impl TestPlant {
     pub(crate) fn new(friction: Friction) -> Self {
-        let a = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -PLANT_A0, -PLANT_A1);
-        let b = Vector3::new(0.0, 0.0, PLANT_GAIN);
+        let StateSpace3 { a, b, .. } = PLANT.state_space();
         let substeps = if friction == Friction::Off { 1 } else { FRICTION_SUBSTEPS };
         let step = zoh(&a, &b, DT_S / substeps as f64).expect("the identified plant discretises at any positive period");
         TestPlant { step, substeps, friction, x: Vector3::zeros() }
@@ -87,7 +88,7 @@ impl LoopPlant for feed_plant_sim::Plant {
         self.step(u_v);
     }
     fn measured_mm(&self) -> f64 {
-        self.measured_position_m() * 1e3
+        Millimetre::from_metres(self.measured_position_m())
     }
 }
 
@@ -108,17 +109,8 @@ fn sine_reference(t_s: f64) -> ReferenceMm {
         position: SINE_AMPLITUDE_MM * s,
         velocity: SINE_AMPLITUDE_MM * SINE_OMEGA_RAD_S * c,
         acceleration: -SINE_AMPLITUDE_MM * SINE_OMEGA_RAD_S * SINE_OMEGA_RAD_S * s,
+        ..Default::default()
     }
-}
-
-/// |1 − Wm(jω)| for M(s) = a0/(s² + a1 s + a0), optionally times p/(s + p).
-pub(crate) fn model_gain_error(a1: f64, a0: f64, extra_pole: Option<f64>, w: f64) -> f64 {
-    let s = Complex::new(0.0, w);
-    let mut wm = Complex::new(a0, 0.0) / (s * s + s * a1 + a0);
-    if let Some(p) = extra_pole {
-        wm *= Complex::new(p, 0.0) / (s + p);
-    }
-    (Complex::new(1.0, 0.0) - wm).norm()
 }
 
 /// What a closed-loop sine run measured.
@@ -131,6 +123,48 @@ pub(crate) struct SineRun {
     pub theta_norm_max: f64,
     pub command_peak_v: f64,
     pub theta_final: Vec<f64>,
+    /// Peak |y − ym| in each consecutive [`WINDOW_S`] of the run (its envelope).
+    pub model_error_window_peaks_mm: Vec<f64>,
+}
+
+/// Length of the windows of [`SineRun::model_error_window_peaks_mm`]: one period of the 2 Hz sine.
+pub(crate) const WINDOW_S: f64 = 0.5;
+
+/// The slowest shrink of the model error's envelope per sine period the adaptive laws must show
+/// while they converge (the paper scheme shrinks it by ≤ 0.41 per period, rd3 by ≤ 0.67).
+pub(crate) const ENVELOPE_DECAY: f64 = 0.7;
+
+/// The claim "a law that follows its reference model W tracks the sine with the error amplitude
+/// A·|1 − W(jω)|" on a run: the peak |r − y| of the last 2 s is within the run's own peak model
+/// error (|r − y| and |r − ym| differ by at most |y − ym|) plus one quantum (y is quantised; the
+/// sampled peak and the model's discretisation add a few nm). Returns A·|1 − W(jω)|.
+pub(crate) fn assert_tracks_as_its_model(run: &SineRun, model_response: impl Fn(f64) -> Complex<f64>) -> f64 {
+    let expected_mm = SINE_AMPLITUDE_MM * (1.0 - model_response(SINE_OMEGA_RAD_S)).norm();
+    let tolerance_mm = run.model_error_peak_last_2s_mm + QUANTUM_MM;
+    assert!(
+        (run.tracking_error_peak_last_2s_mm - expected_mm).abs() <= tolerance_mm,
+        "{run}: expected {expected_mm:.4} ± {tolerance_mm:.4} mm"
+    );
+    expected_mm
+}
+
+/// Convergence, as a property rather than a time: the model error's envelope (peak per sine
+/// period) shrinks by at least [`ENVELOPE_DECAY`] every period from its largest value until it
+/// reaches the quantisation level (two quanta), and stays there for the rest of the run. So |e0| is
+/// below a threshold e for good within `WINDOW_S · (k_peak + 1 + log(peak / e) / log(1 / decay))`,
+/// whatever the run's own time is. Returns the first window at the quantisation level.
+pub(crate) fn assert_model_error_converges(run: &SineRun) -> usize {
+    let peaks = &run.model_error_window_peaks_mm;
+    let floor_mm = MODEL_ERROR_THRESHOLDS_MM[2];
+    let start = (0..peaks.len()).max_by(|&i, &j| peaks[i].total_cmp(&peaks[j])).unwrap_or(0);
+    let settled = (start..peaks.len()).find(|&i| peaks[i] <= floor_mm).unwrap_or_else(|| panic!("never reached {floor_mm} mm: {peaks:?}"));
+    for i in start + 1..=settled {
+        assert!(peaks[i] <= ENVELOPE_DECAY * peaks[i - 1], "window {i} does not shrink the envelope enough: {peaks:?}");
+    }
+    assert!(peaks[settled..].iter().all(|&p| p <= floor_mm), "left the quantisation level after window {settled}: {peaks:?}");
+    let bound_s = WINDOW_S * (start as f64 + 1.0 + (peaks[start] / MODEL_ERROR_THRESHOLDS_MM[0]).ln() / (1.0 / ENVELOPE_DECAY).ln());
+    assert!(run.last_model_error_above_s[0] <= bound_s, "{run}: above 0.1 mm after the bound {bound_s} s");
+    settled
 }
 
 impl fmt::Display for SineRun {
@@ -179,7 +213,9 @@ pub(crate) fn run_sine_on<L: ControlLaw>(
         theta_norm_max: 0.0,
         command_peak_v: 0.0,
         theta_final: Vec::new(),
+        model_error_window_peaks_mm: vec![0.0; (duration_s / WINDOW_S).ceil() as usize],
     };
+    let window_steps = (WINDOW_S / DT_S).round() as usize;
     for k in 0..steps {
         let t = k as f64 * DT_S;
         let r = sine_reference(t);
@@ -189,6 +225,8 @@ pub(crate) fn run_sine_on<L: ControlLaw>(
         law.applied(u, out.command_v.abs() > U_MAX_V);
         plant.step_v(u);
         let e0 = (y - out.reference_model_mm).abs();
+        let window = &mut run.model_error_window_peaks_mm[k / window_steps];
+        *window = window.max(e0);
         for (last, threshold) in run.last_model_error_above_s.iter_mut().zip(MODEL_ERROR_THRESHOLDS_MM) {
             if e0 > threshold + 1e-9 {
                 *last = t;
@@ -229,35 +267,6 @@ pub(crate) fn run_with_disturbance<L: ControlLaw>(
         assert!(y.is_finite() && out.command_v.is_finite(), "diverged at t = {t}");
     }
     worst
-}
-
-/// Mean wall time of one `update` + `applied` pair, replaying a recorded closed-loop run into a
-/// fresh copy of the law (so the plant's cost is not counted).
-pub(crate) fn ns_per_step<L: ControlLaw + Clone>(law: &mut L) -> f64 {
-    let mut fresh = law.clone();
-    let mut plant = TestPlant::new(Friction::Off);
-    let steps = 20_000;
-    let mut record = Vec::with_capacity(steps);
-    for k in 0..steps {
-        let r = sine_reference(k as f64 * DT_S);
-        let y = plant.measured_position_mm();
-        let out = law.update(y, &r);
-        let u = out.command_v.clamp(-U_MAX_V, U_MAX_V);
-        law.applied(u, out.command_v.abs() > U_MAX_V);
-        plant.step(u, 0.0);
-        record.push((y, r));
-    }
-    let start = std::time::Instant::now();
-    let mut sink = 0.0;
-    for (y, r) in &record {
-        let out = fresh.update(*y, r);
-        let u = out.command_v.clamp(-U_MAX_V, U_MAX_V);
-        fresh.applied(u, out.command_v.abs() > U_MAX_V);
-        sink += u;
-    }
-    let ns = start.elapsed().as_nanos() as f64 / steps as f64;
-    assert!(sink.is_finite());
-    ns
 }
 
 /// What a switch measured: |e0| at the first sample under the new law, |r − y| there (what the

@@ -124,64 +124,52 @@ mod tests {
     use super::*;
     use nalgebra::{Matrix1, Matrix2, Vector1, Vector2};
 
-    /// Relative agreement, entry by entry, with a floor for the exact zeros.
-    fn assert_close<const N: usize>(what: &str, new: &Zoh<N>, old: &Zoh<N>, tol: f64) {
-        let pairs = new.ad.iter().zip(old.ad.iter()).chain(new.bd.iter().zip(old.bd.iter()));
-        for (n, o) in pairs.chain(new.slope.iter().zip(old.slope.iter())) {
-            assert!((n - o).abs() <= tol * o.abs().max(1e-300), "{what}: {n:e} vs {o:e}\n{new:?}\n{old:?}");
+    /// The three parts of `Zoh` are each a response over one sample, so each can be integrated
+    /// (by feed_lti's Runge–Kutta reference, which shares nothing with the exponential they come from):
+    /// column j of `ad` from the state `e_j` with no input, `bd` from rest with the input held at 1,
+    /// `slope` from rest with the input ramping from 0 to 1. Entries are compared relative to the
+    /// largest entry of their column (the states of one filter span many decades).
+    fn assert_matches_integration<const N: usize>(what: &str, a: &SMatrix<f64, N, N>, b: &SVector<f64, N>, dt: f64, tol: f64)
+    where
+        Zoh<N>: Discretise<N>,
+    {
+        let d = zoh(a, b, dt).unwrap();
+        let integrate = |x0, v: &dyn Fn(f64) -> f64, b: &SVector<f64, N>| feed_lti::simulate_rk4(a, b, x0, v, dt, 2000);
+        let close = |got: SVector<f64, N>, want: SVector<f64, N>, part: &str| {
+            let scale = want.amax().max(f64::MIN_POSITIVE);
+            assert!((got - want).amax() <= tol * scale, "{what}, {part}: {got} vs integrated {want}");
+        };
+        for j in 0..N {
+            let mut e_j = SVector::<f64, N>::zeros();
+            e_j[j] = 1.0;
+            let want = integrate(e_j, &|_| 0.0, &SVector::zeros());
+            close(d.ad.column(j).into_owned(), want, &format!("ad column {j}"));
         }
+        close(d.bd, integrate(SVector::zeros(), &|_| 1.0, b), "bd (held input)");
+        close(d.slope, integrate(SVector::zeros(), &|t| t / dt, b), "slope (ramped input)");
     }
 
     #[test]
-    fn matches_the_previous_doubling_taylor_series() {
-        // (ad, bd, slope) as the previous implementation (a Taylor series of φ₁, φ₂ at dt/2^s,
-        // doubled back up) computed them, printed column-major. The mapping from c2d_foh
-        // (slope = Γ1, bd = Γ0 + Γ1 = c2d_zoh's Γ) reproduces them to rounding; the reference
-        // model Wm spans 1e-7 … 5e4 in one matrix, and there both are ≈ 1e-11 off a 50-digit
-        // reference.
+    fn every_filter_the_laws_use_matches_a_fine_integration() {
+        // The filters at the default settings, 1 kHz: the test plant (Gv(s)/s), the rd3 reference
+        // model Wm (its matrix spans 1e-7 … 5e4), 1/Λ, the paper's M(s) and its λ-lag. The hold
+        // mapping (bd from c2d_zoh, slope = c2d_foh's Γ1) is what this checks, on feed_lti's
+        // exponential, against an integration that does not use it.
         let dt = 1e-3;
-        let a = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -35_284.37, -67.3);
-        let b = nalgebra::Vector3::new(0.0, 0.0, 7_021_589.65);
-        let plant_old = Zoh {
-            ad: nalgebra::Matrix3::from_column_slice(&[
-                1.0, 0.0, 0.0,
-                0.0009942270349107766, 0.9827974597103404, -33.9229436023015,
-                4.875399586176413e-7, 0.0009614155956958136, 0.9180941901200307,
-            ]),
-            bd: nalgebra::Vector3::new(0.0011488200560267044, 3.4233055273910584, 6750.665796086348),
-            slope: nalgebra::Vector3::new(0.0002883346886551575, 1.148820056026704, 3423.3055273910704),
-        };
-        assert_close("plant", &zoh(&a, &b, dt).unwrap(), &plant_old, 2e-14);
+        let plant = super::super::test_plant::PLANT.state_space();
+        assert_matches_integration("plant", &plant.a, &plant.b, dt, 1e-10);
 
         let (a1, a0, pm) = (600.0, 108_900.0, 1000.0);
-        let wm_old = Zoh {
-            ad: nalgebra::Matrix3::from_column_slice(&[
-                0.9876854266550849, -32.310864691092775, -48110.35300459653,
-                0.0009165081405859874, 0.7773532688922348, -345.49203314620195,
-                2.967021551064535e-7, 0.00044178469241798436, 0.07049776103072002,
-            ]),
-            bd: nalgebra::Vector3::new(0.01231457334603532, 32.31086469107891, 48110.353004560195),
-            slope: nalgebra::Vector3::new(0.003328397106094496, 12.31457334603157, 32310.864691171035),
-        };
-        assert_close("Wm", &unity_dc_lowpass([a0 * pm, a0 + a1 * pm, a1 + pm], dt).unwrap(), &wm_old, 1e-10);
+        let wm = unity_dc_lowpass([a0 * pm, a0 + a1 * pm, a1 + pm], dt).unwrap();
+        let wm_a = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -a0 * pm, -(a0 + a1 * pm), -(a1 + pm));
+        let wm_b = nalgebra::Vector3::new(0.0, 0.0, a0 * pm);
+        assert_eq!(wm, zoh(&wm_a, &wm_b, dt).unwrap(), "unity_dc_lowpass is the phase-variable form");
+        assert_matches_integration("Wm", &wm_a, &wm_b, dt, 1e-10);
 
         let [l0, l1] = poly_from_real_poles([300.0, 300.0]);
-        let inv_lambda_old = Zoh {
-            ad: Matrix2::from_column_slice(&[0.9630636868862491, -66.67363986135601, 0.0007408182206817334, 0.5185727544772166]),
-            bd: Vector2::new(4.1040347904185866e-7, 0.0007408182206817271),
-            slope: Vector2::new(1.4377435436856043e-7, 0.00041040347904185647),
-        };
-        assert_close("1/Λ", &zoh(&Matrix2::new(0.0, 1.0, -l0, -l1), &Vector2::new(0.0, 1.0), dt).unwrap(), &inv_lambda_old, 2e-13);
-
-        let model_old = Zoh {
-            ad: Matrix2::from_column_slice(&[0.9553745619628392, -80.42121769548294, 0.0007384868475250957, 0.51228245344779]),
-            bd: Vector2::new(0.04462543803712942, 80.42121769548433),
-            slope: Vector2::new(0.01564297045212832, 44.62543803712992),
-        };
-        assert_close("M", &unity_dc_lowpass([a0, a1], dt).unwrap(), &model_old, 5e-14);
-
-        let lag_old = Zoh { ad: Matrix1::new(0.9900498337491681), bd: Vector1::new(0.009950166250831947), slope: Vector1::new(0.004983374916805357) };
-        assert_close("λ-lag", &zoh(&Matrix1::new(-10.0), &Vector1::new(10.0), dt).unwrap(), &lag_old, 1e-15);
+        assert_matches_integration("1/Λ", &Matrix2::new(0.0, 1.0, -l0, -l1), &Vector2::new(0.0, 1.0), dt, 1e-10);
+        assert_matches_integration("M", &Matrix2::new(0.0, 1.0, -a0, -a1), &Vector2::new(0.0, a0), dt, 1e-10);
+        assert_matches_integration("λ-lag", &Matrix1::new(-10.0), &Vector1::new(10.0), dt, 1e-12);
     }
 
     #[test]
@@ -222,22 +210,6 @@ mod tests {
         let next = f.step_held(&x, 2.5);
         // The states span 1e0 (position) to 1e6 (acceleration) in scale: compare relatively.
         assert!((next[0] - 2.5).abs() < 1e-9 && next[1].abs() < 1e-6 && next[2].abs() < 1e-3, "{next}");
-    }
-
-    #[test]
-    fn agrees_with_design_c2d_zoh_on_the_plant() {
-        // The position plant Gv(s)/s at 1 kHz: the MRAC filters use the very c2d_zoh the design
-        // re-exports (feed_lti's; before, an independent doubling Taylor series here).
-        let a = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -35_284.37, -67.3);
-        let b = nalgebra::Vector3::new(0.0, 0.0, 7_021_589.65);
-        let mine = zoh(&a, &b, 1e-3).unwrap();
-        let (phi, gamma) = crate::design::c2d_zoh::<3, 1, 4>(&a, &b, 1e-3).unwrap();
-        for i in 0..3 {
-            for j in 0..3 {
-                assert!((mine.ad[(i, j)] - phi[(i, j)]).abs() <= 1e-11 * phi[(i, j)].abs().max(1.0));
-            }
-            assert!((mine.bd[i] - gamma[i]).abs() <= 1e-11 * gamma[i].abs().max(1.0), "{} vs {}", mine.bd[i], gamma[i]);
-        }
     }
 
     #[test]

@@ -1,0 +1,165 @@
+//! Stalls (issue 13): the controller process stopped by SIGSTOP for 0.2, 0.75, 2 and 5 s while a
+//! real-time plant (the test, stepping the paper's plant at 1 kHz on the wall clock with the
+//! latest command, 0 V once none came for the drive watchdog's 0.1 s) keeps publishing; and the
+//! plant pausing as long. After each, the loop must come back: commands answer samples again, no
+//! burst of saturated cycles, tracking error back to what it was before.
+//!
+//! Real time on a shared machine: the assertions are loose (see the margins below).
+
+mod node_support;
+
+use std::time::{Duration, Instant};
+
+use node_support::*;
+
+/// The drive's watchdog: 0 V when no command came for this long.
+const WATCHDOG: Duration = Duration::from_millis(100);
+const PERIOD: Duration = Duration::from_millis(1);
+
+/// What one stretch of real-time running saw.
+#[derive(Debug, Default)]
+struct Stretch {
+    cycles: u64,
+    /// Cycles whose latest command answered a sample of the last 20 ms.
+    answered: u64,
+    saturated: u64,
+    /// Peak |tracking error| the controller reported (its reference, its measurement).
+    peak_error_m: f64,
+    states: u64,
+}
+
+/// The test's real-time plant: the paper's linear plant stepped on the wall clock.
+struct RealtimePlant {
+    plant: feed_plant_sim::Plant,
+    start: Instant,
+    k: u64,
+    command_v: f64,
+    command_at: Instant,
+    command_stamp_ns: i64,
+}
+
+impl RealtimePlant {
+    fn new() -> RealtimePlant {
+        let now = Instant::now();
+        RealtimePlant { plant: paper_plant(), start: now, k: 0, command_v: 0.0, command_at: now, command_stamp_ns: -1 }
+    }
+
+    /// Runs for `d` of wall time; `publish` false plays a plant that is stopped itself (its
+    /// clock still runs, so the stamps jump when it resumes). A thread of its own, sleeping to
+    /// each period's deadline (tokio's timer has 1 ms granularity).
+    fn run(&mut self, peer: &Peer, d: Duration, publish: bool) -> Stretch {
+        tokio::task::block_in_place(|| self.run_blocking(peer, d, publish))
+    }
+
+    fn run_blocking(&mut self, peer: &Peer, d: Duration, publish: bool) -> Stretch {
+        let end = Instant::now() + d;
+        let mut s = Stretch::default();
+        let period_ns = PERIOD.as_nanos() as i64;
+        while Instant::now() < end {
+            // Commands that came in: the newest one applies (it answers the newest sample).
+            while let Ok(Some((c, _))) = peer.command.take() {
+                let ns = c.header.stamp.to_nanos();
+                if ns > self.k as i64 * PERIOD.as_nanos() as i64 {
+                    // Stamped with the controller's clock, answering no sample (its 0 V of a
+                    // measurement timeout): applied, but it orders nothing.
+                    self.command_v = c.voltage;
+                    self.command_at = Instant::now();
+                } else if ns >= self.command_stamp_ns {
+                    self.command_stamp_ns = ns;
+                    self.command_v = c.voltage;
+                    self.command_at = Instant::now();
+                }
+            }
+            while let Ok(Some((st, _))) = peer.state.take() {
+                s.states += 1;
+                s.peak_error_m = s.peak_error_m.max(st.tracking_error.abs());
+            }
+            let due = (self.start.elapsed().as_nanos() / PERIOD.as_nanos()) as u64;
+            while self.k < due {
+                let u = if self.command_at.elapsed() > WATCHDOG { 0.0 } else { self.command_v };
+                self.plant.step(u);
+                self.k += 1;
+                s.cycles += 1;
+                if publish {
+                    let fresh = self.k as i64 * period_ns - self.command_stamp_ns < 20_000_000;
+                    s.answered += u64::from(fresh && self.command_at.elapsed() <= WATCHDOG);
+                    s.saturated += u64::from(u.abs() >= 9.999);
+                    peer.publish_sample(stamp(self.k, period_ns), self.plant.measured_position_m());
+                }
+            }
+            let next = self.start + PERIOD * (self.k as u32 + 1);
+            std::thread::sleep(next.saturating_duration_since(Instant::now()));
+        }
+        s
+    }
+}
+
+/// Starts the controller on the paper sine with the peer as its real-time plant and runs 2 s.
+async fn start(domain: u16) -> (ControllerProcess, Peer, RealtimePlant, Stretch) {
+    let controller = ControllerProcess::start(domain, &PAPER_SINE_ARGS);
+    let peer = Peer::new(domain);
+    peer.wait_for_controller().await;
+    let mut plant = RealtimePlant::new();
+    let before = plant.run(&peer, Duration::from_secs(2), true);
+    (controller, peer, plant, before)
+}
+
+/// The checks after one stall: the loop answers again, no saturation burst, error back to normal.
+fn assert_recovered(what: &str, before: &Stretch, after: &Stretch, settled: &Stretch, log: &str) {
+    eprintln!("{what}: before {before:?}\n  after {after:?}\n  settled {settled:?}");
+    assert!(before.answered as f64 > 0.5 * before.cycles as f64, "{what}: the loop did not run before the stall: {before:?}\n{log}");
+    assert!(
+        settled.answered as f64 > 0.5 * settled.cycles as f64,
+        "{what}: the loop did not come back: {} of {} cycles answered\n{log}",
+        settled.answered,
+        settled.cycles
+    );
+    // Before the restart from the measurement, a catch-up at full voltage after 0.75 s of a
+    // 2 Hz sine was ~40 saturated cycles; a ramp within the motion limits saturates none (a few
+    // allowed for a descheduled moment of this machine, on top of what the 2 s before the stall
+    // saw without one: on a loaded machine the paper's sine itself touches the limit now and then).
+    assert!(
+        after.saturated <= 10 + before.saturated,
+        "{what}: {} saturated cycles after the stall ({} in the 2 s before it)\n{log}",
+        after.saturated,
+        before.saturated
+    );
+    // Loose: a descheduled moment on a shared machine costs a few mm; a lost loop costs 50.
+    assert!(
+        settled.peak_error_m < 2.0 * before.peak_error_m.max(0.005),
+        "{what}: peak tracking error {} m once settled, {} m before",
+        settled.peak_error_m,
+        before.peak_error_m
+    );
+}
+
+/// The two tests one after the other: each is a real-time loop of its own on a 2-core machine.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_loop_comes_back_after_the_controller_is_stopped() {
+    const DOMAIN: u16 = 86;
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (controller, peer, mut plant, before) = start(DOMAIN).await;
+    for stall in [0.2, 0.75, 2.0, 5.0] {
+        controller.signal(libc::SIGSTOP);
+        plant.run(&peer, Duration::from_secs_f64(stall), true);
+        controller.signal(libc::SIGCONT);
+        let after = plant.run(&peer, Duration::from_millis(1000), true);
+        let settled = plant.run(&peer, Duration::from_millis(500), true);
+        assert_recovered(&format!("controller stopped {stall} s"), &before, &after, &settled, &controller.log_text());
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_loop_comes_back_after_the_plant_pauses() {
+    const DOMAIN: u16 = 87;
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (controller, peer, mut plant, before) = start(DOMAIN).await;
+    for stall in [0.2, 0.75, 2.0, 5.0] {
+        plant.run(&peer, Duration::from_secs_f64(stall), false);
+        let after = plant.run(&peer, Duration::from_millis(1000), true);
+        let settled = plant.run(&peer, Duration::from_millis(500), true);
+        assert_recovered(&format!("plant paused {stall} s"), &before, &after, &settled, &controller.log_text());
+    }
+}

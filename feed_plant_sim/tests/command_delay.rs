@@ -1,0 +1,129 @@
+//! `command_delay_s`: each command acts that long after its sample, the previous one holding
+//! until then, as a real drive applies it after transport and compute delay.
+
+mod common;
+
+use common::config_with;
+use feed_params::Value;
+use feed_plant_sim::Plant;
+
+fn linear(rate_hz: f64, delay_s: f64) -> Plant {
+    Plant::new(&config_with(&[
+        ("friction.coulomb", Value::Double(0.0)),
+        ("friction.stribeck", Value::Double(0.0)),
+        ("quantization", Value::Double(0.0)),
+        ("rate_hz", Value::Double(rate_hz)),
+        ("command_delay_s", Value::Double(delay_s)),
+    ]))
+    .unwrap()
+}
+
+#[test]
+fn a_delayed_step_is_the_undelayed_response_shifted_by_the_delay() {
+    // 1 kHz with 0.4 ms delay against an undelayed 5 kHz plant that gets the step two of its
+    // periods (0.4 ms) late: both are exact, so they agree to rounding.
+    let mut delayed = linear(1000.0, 4e-4);
+    let mut reference = linear(5000.0, 0.0);
+    reference.step(0.0);
+    reference.step(0.0);
+    for k in 1..=50 {
+        let d = delayed.step(1.0);
+        // to 5k·0.2 ms: 5k − 2 steps of 1 V after the two of 0 V
+        let fine_steps = if k == 1 { 3 } else { 5 };
+        let mut r = reference.state();
+        for _ in 0..fine_steps {
+            r = reference.step(1.0);
+        }
+        let scale = r.position_m.abs().max(1e-9);
+        assert!((d.position_m - r.position_m).abs() <= 1e-9 * scale, "k = {k}: {} vs {}", d.position_m, r.position_m);
+        assert!((d.velocity_m_s - r.velocity_m_s).abs() <= 1e-9 * r.velocity_m_s.abs().max(1e-9), "k = {k}");
+    }
+}
+
+#[test]
+fn no_delay_is_the_old_step_bit_for_bit_and_a_delay_of_a_period_is_refused() {
+    let mut a = linear(1000.0, 0.0);
+    let mut b = Plant::new(&config_with(&[
+        ("friction.coulomb", Value::Double(0.0)),
+        ("friction.stribeck", Value::Double(0.0)),
+        ("quantization", Value::Double(0.0)),
+    ]))
+    .unwrap();
+    for k in 0..100 {
+        let u = (k as f64 * 0.1).sin();
+        assert_eq!(a.step(u), b.step(u));
+    }
+    let mut params = feed_params::ParamSet::defaults(&feed_plant_sim::PARAMS);
+    params.set("command_delay_s", &Value::Double(1e-3)).unwrap();
+    let err = feed_plant_sim::PlantConfig::from_params(&params).unwrap_err();
+    assert!(err.to_string().contains("command_delay_s"), "{err}");
+}
+
+#[test]
+fn with_friction_the_delay_holds_the_previous_command() {
+    // At rest, a breakaway command delayed by 0.9 of a period moves the axis far less in that
+    // period than undelayed, and the same afterwards (sub-stepped per segment).
+    let with = |delay: f64| {
+        Plant::new(&config_with(&[("command_delay_s", Value::Double(delay)), ("quantization", Value::Double(0.0))])).unwrap()
+    };
+    let (mut late, mut now) = (with(9e-4), with(0.0));
+    let (l, n) = (late.step(2.0), now.step(2.0));
+    assert!(l.position_m > 0.0 && l.position_m < 0.05 * n.position_m, "{} vs {}", l.position_m, n.position_m);
+}
+
+#[test]
+fn a_per_step_delay_equals_the_configured_one() {
+    for delay in [0.0, 2.5e-4, 7e-4] {
+        let mut configured = Plant::new(&config_with(&[("command_delay_s", Value::Double(delay))])).unwrap();
+        let mut per_step = Plant::new(&config_with(&[])).unwrap();
+        for k in 0..200 {
+            let u = 2.0 * (k as f64 * 0.05).sin();
+            let (a, b) = (configured.step(u), per_step.step_with_delay(u, delay));
+            assert!((a.position_m - b.position_m).abs() <= 1e-15 + 1e-12 * a.position_m.abs(), "δ = {delay}, k = {k}");
+        }
+    }
+}
+
+/// The real-time loop (issue 13): a command acts from its arrival when it came after the sample,
+/// whichever sample it answers. With 2 ± 1 ms of jitter the answer to sample k often arrives after
+/// sample k+1 was taken; it used to act from k+1's instant, before it existed.
+#[cfg(feature = "node")]
+#[test]
+fn the_realtime_loop_applies_a_late_answer_from_its_arrival_not_from_the_sample() {
+    use feed_plant_sim::node::realtime::LoopCore;
+    use feed_plant_sim::node::slot::{CommandSlot, Outbox, SampleRing};
+
+    const PERIOD_NS: i64 = 1_000_000;
+    let (slot, ring, outbox) = (CommandSlot::new(), SampleRing::new(), Outbox::new());
+    let mut core = LoopCore::new(linear(1000.0, 0.0), PERIOD_NS, 0);
+    let mut reference = linear(1000.0, 0.0);
+    let mut events = |_| {};
+    // Sample 0 answered in time (from its arrival, 0.1 ms after it), sample 1 not answered yet:
+    // the answer to sample 0 holds over period 1, then a late answer to sample 1 arrives 0.3 ms
+    // after sample 2 was taken and a third period holds it.
+    core.hand_over(0, &ring, &outbox, 0, &mut events);
+    slot.write(0, 2.0, 100_000);
+    core.step(slot.read(), 200_000, &mut events);
+    reference.step_with_delay(2.0, 1e-4);
+    core.hand_over(PERIOD_NS, &ring, &outbox, PERIOD_NS, &mut events);
+    core.step(slot.read(), PERIOD_NS + 900_000, &mut events);
+    reference.step(2.0);
+    core.hand_over(2 * PERIOD_NS, &ring, &outbox, 2 * PERIOD_NS, &mut events);
+    slot.write(PERIOD_NS, -1.0, 2 * PERIOD_NS + 300_000);
+    core.step(slot.read(), 2 * PERIOD_NS + 900_000, &mut events);
+    let expected = reference.step_with_delay(-1.0, 3e-4);
+    core.step(slot.read(), 3 * PERIOD_NS + 900_000, &mut events);
+    let expected_next = reference.step(-1.0);
+    // (the delays come as integer ns: equal to rounding)
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+    let got = core.plant().state().position_m;
+    assert!(close(got, expected_next.position_m), "{got} vs {}", expected_next.position_m);
+    assert!(!close(expected.position_m, expected_next.position_m));
+    // From the sample on (the old behaviour) is another trajectory.
+    let mut early = linear(1000.0, 0.0);
+    early.step_with_delay(2.0, 1e-4);
+    early.step(2.0);
+    early.step(-1.0);
+    let from_sample = early.step(-1.0).position_m;
+    assert!(!close(from_sample, expected_next.position_m), "{from_sample} vs {}", expected_next.position_m);
+}

@@ -1,0 +1,166 @@
+//! The drill cycle offline against the plant's workpiece and thrust (exact, deterministic):
+//! issue 12's depth-accuracy figures with precision.yaml + drill.yaml, the summary's `cycle`
+//! object, and the breakthrough of a through hole. `-- --nocapture` prints every figure.
+
+use feed_controller::drill::Phase;
+use feed_sim::{SimArgs, SimSetup};
+
+const BLIND: &str = "{surface_position: 0.02, depth: 0.01, feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0}";
+
+fn params_file(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch_scripts/params").join(name)
+}
+
+/// paper.yaml's Coulomb 0.2 V + Stribeck 0.1 V times `level`, the 1.5 V thrust at 2 mm/s, and
+/// a workpiece `thickness_m` thick at 20 mm.
+fn setup(level: f64, thickness_m: f64, goal: &str) -> SimSetup {
+    let sets = vec![
+        format!("feed_plant_sim.friction.coulomb={}", 0.2 * level),
+        format!("feed_plant_sim.friction.stribeck={}", 0.1 * level),
+        "feed_plant_sim.workpiece.surface_m=0.02".into(),
+        format!("feed_plant_sim.workpiece.thickness_m={thickness_m}"),
+        "feed_plant_sim.drilling.thrust_v=1.5".into(),
+        "feed_plant_sim.drilling.nominal_feed_m_s=0.002".into(),
+    ];
+    let args = SimArgs {
+        params_files: vec![params_file("precision.yaml"), params_file("drill.yaml")],
+        sets,
+        cycle_yaml: Some(goal.into()),
+        ..SimArgs::default()
+    };
+    SimSetup::from_args(&args).unwrap()
+}
+
+#[test]
+fn blind_hole_holds_depth_against_the_thrust_at_every_friction_level() {
+    for level in [0.5, 1.0, 2.0] {
+        let mut peak_thrust = 0.0f64;
+        let run = feed_sim::run(&setup(level, 0.05, BLIND), |r| peak_thrust = peak_thrust.max(r.plant_after.thrust_v)).unwrap();
+        let c = run.summary.cycle.expect("a cycle summary");
+        println!(
+            "blind hole, friction ×{level}: depth error {:+.4} mm, overshoot {:.4} mm, ripple {:.2} mm/s, cycle {:.3} s (peak thrust {peak_thrust:.3} V)",
+            c.depth_error * 1e3,
+            c.max_overshoot * 1e3,
+            c.feed_rate_ripple * 1e3,
+            c.cycle_time
+        );
+        assert!(c.success, "{}", c.message);
+        assert!(c.depth_error.abs() <= 0.05e-3, "×{level}: {c:?}");
+        assert!(c.max_overshoot <= 0.05e-3, "×{level}: {c:?}");
+        assert!((c.depth_reached - c.depth_error - 0.01).abs() < 1e-12);
+        // Stick-slip at ×2 friction varies the feed, and the thrust with it (ripple is specified at ×1 only).
+        assert!(peak_thrust > 1.4 && peak_thrust < 3.0, "the thrust acted: {peak_thrust} V");
+        if level == 1.0 {
+            assert!(c.feed_rate_ripple <= 0.5e-3, "{c:?}");
+        }
+    }
+}
+
+#[test]
+fn through_hole_breakthrough_lunges_less_than_a_tenth_of_a_millimetre() {
+    // 10 mm plate, the tip 2 mm past its far side (more than the 1.5 mm point).
+    let goal = "{surface_position: 0.02, depth: 0.012, feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0}";
+    let (far, point) = (0.03, 0.0015);
+    let mut lunge = 0.0f64;
+    let mut thrust_before = 0.0f64;
+    let run = feed_sim::run(&setup(1.0, 0.01, goal), |r| {
+        let x = r.plant_after.position_m;
+        if r.cycle_phase == Some(Phase::Feed) && x > far - point {
+            lunge = lunge.max(r.output.position_m - r.output.reference_m);
+        }
+        if x < far {
+            thrust_before = thrust_before.max(r.plant_after.thrust_v);
+        }
+    })
+    .unwrap();
+    let c = run.summary.cycle.unwrap();
+    println!("through hole: lunge at breakthrough {:.4} mm beyond the reference, overshoot {:.4} mm, thrust before {thrust_before:.3} V", lunge * 1e3, c.max_overshoot * 1e3);
+    assert!(c.success, "{}", c.message);
+    assert!(thrust_before > 1.4, "it cut before breaking through: {thrust_before} V");
+    assert!(lunge <= 0.1e-3 && c.max_overshoot <= 0.1e-3, "lunge {lunge} m, {c:?}");
+}
+
+#[test]
+fn the_summary_json_has_the_cycle_object_with_the_results_fields() {
+    let run = feed_sim::run(&setup(1.0, 0.05, BLIND), |_| {}).unwrap();
+    let json = serde_json::to_value(&run.summary).unwrap();
+    let cycle = &json["cycle"];
+    for field in ["success", "message", "depth_reached", "depth_error", "max_overshoot", "feed_rate_ripple", "cycle_time"] {
+        assert!(!cycle[field].is_null(), "cycle.{field} missing: {cycle}");
+    }
+    // The run ends with the cycle: back at the retract position.
+    assert!((run.summary.end.position_m - 0.0).abs() <= 5e-5, "{:?}", run.summary.end);
+    assert!((run.summary.duration_s - cycle["cycle_time"].as_f64().unwrap()).abs() < 0.01);
+    let again = feed_sim::run(&setup(1.0, 0.05, BLIND), |_| {}).unwrap();
+    assert_eq!(serde_json::to_value(&again.summary.cycle).unwrap(), json["cycle"], "deterministic");
+}
+
+#[test]
+fn a_rejected_goal_fails_the_run_with_the_reason() {
+    let Err(e) = feed_sim::run(&setup(1.0, 0.05, "{surface_position: 0.02, depth: 0.0, feed_rate: 0.002}"), |_| {}) else {
+        panic!("accepted a zero depth");
+    };
+    assert!(e.to_string().contains("depth must be > 0"), "{e}");
+}
+
+#[test]
+fn a_bag_of_the_cycle_gives_feed_report_the_same_per_phase_metrics() {
+    // A through hole in two pecks, recorded as feed_sim --bag records it, read as feed_report reads it.
+    let goal = "{surface_position: 0.02, depth: 0.012, feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0, peck_depth: 0.006}";
+    let setup = setup(1.0, 0.01, goal);
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("feed_sim_drill_cycle_bag");
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut recorder = feed_sim::bag::SimRecorder::create(&dir, &setup).unwrap();
+    let sim = feed_sim::run(&setup, |step| recorder.record(step).unwrap()).unwrap();
+    recorder.finish().unwrap();
+    let from_bag = feed_report::bag::series_from_bag(&dir, None, setup.plant_params.f64("command_limit_v")).unwrap();
+    let replayed = feed_report::DrillCycleMetrics::compute(&from_bag.series).expect("the bag has the phases");
+    let own = sim.summary.metrics.drill_cycle.clone().expect("feed_sim has them");
+    // Equal but for the bag's times, which count from its first stamp (a rounding apart).
+    assert_eq!(replayed.phases.len(), own.phases.len());
+    for (a, b) in replayed.phases.iter().zip(&own.phases) {
+        assert!(a.phase == b.phase && (a.start_s - b.start_s).abs() < 1e-9 && (a.duration_s - b.duration_s).abs() < 1e-9, "{a:?} vs {b:?}");
+    }
+    for (a, b) in [
+        (replayed.depth_error_m, own.depth_error_m),
+        (replayed.overshoot_m, own.overshoot_m),
+        (replayed.feed_rate_ripple_m_s, own.feed_rate_ripple_m_s),
+        (replayed.breakthrough_lead_m, own.breakthrough_lead_m),
+    ] {
+        assert!((a.unwrap() - b.unwrap()).abs() < 1e-12, "{replayed:?} vs {own:?}");
+    }
+    print!("{own}");
+    let names: Vec<&str> = own.phases.iter().map(|p| p.phase.as_str()).collect();
+    assert_eq!(names, ["approach", "feed", "peck_retract", "peck_return", "feed", "dwell", "retract"]);
+    let c = sim.summary.cycle.unwrap();
+    // The bag's figures agree with the result's: depth error at the end of the dwell (r holds
+    // the bottom there, at exactly surface + depth), overshoot beyond it.
+    assert!((own.depth_error_m.unwrap() - c.depth_error).abs() < 1e-12, "{own:?} vs {c:?}");
+    assert!((own.overshoot_m.unwrap() - c.max_overshoot).abs() < 1e-12);
+    assert!(own.approach_time_s > 0.0 && own.retract_time_s > 0.0);
+    let feed_s: f64 = own.phases.iter().filter(|p| p.phase == "feed").map(|p| p.duration_s).sum();
+    // 19 → 26 mm, then from one clearance above that bottom, 25 → 32 mm, at 2 mm/s.
+    assert!((feed_s - 0.014 / 0.002).abs() < 0.05, "{feed_s} s");
+    // Through the far side the axis ran ahead of the reference by less than 0.1 mm.
+    assert!(own.breakthrough_lead_m.unwrap() <= 0.1e-3, "{own:?}");
+}
+
+/// drill.yaml repeats precision.yaml's pole placement so that it is complete on its own (launch
+/// files take one params file): every controller parameter both files set has the same value,
+/// except the observer's hold band, which drill.yaml widens on purpose.
+#[test]
+fn drill_yaml_repeats_precision_yaml_s_pole_placement_unchanged() {
+    let load = |name: &str| {
+        feed_params::load_params_file(&params_file(name), "feed_controller", "/").unwrap().into_iter().collect::<std::collections::BTreeMap<_, _>>()
+    };
+    let (precision, drill) = (load("precision.yaml"), load("drill.yaml"));
+    let mut shared = 0;
+    for (name, value) in &drill {
+        if name == "observer.hold_deadband_m" {
+            continue;
+        }
+        assert_eq!(Some(value), precision.get(name), "{name}: drill.yaml and precision.yaml disagree");
+        shared += 1;
+    }
+    assert!(shared >= 12, "drill.yaml sets only {shared} of precision.yaml's parameters");
+}
