@@ -4,7 +4,10 @@
 //! plant pausing as long. After each, the loop must come back: commands answer samples again, no
 //! burst of saturated cycles, tracking error back to what it was before.
 //!
-//! Real time on a shared machine: the assertions are loose (see the margins below).
+//! Real time on a shared machine: the assertions are loose (see the margins below), and where
+//! this process may (root, as in CI) the loop runs as the real one does: the controller and this
+//! process under SCHED_FIFO 50, the plant's thread one above (a descheduled test plant put 17 mm
+//! into a 0.5 s window that no stall had touched).
 
 mod node_support;
 
@@ -26,7 +29,14 @@ struct Stretch {
     /// Peak |tracking error| the controller reported (its reference, its measurement).
     peak_error_m: f64,
     states: u64,
+    /// Commands answering a sample published while the controller was stopped and older than
+    /// the measurement timeout (with a margin for the round trip) when they came: computed on
+    /// an axis long gone.
+    stale_answers: u64,
 }
+
+/// The controller's `measurement_timeout_s` plus a round trip's margin.
+const STALE: Duration = Duration::from_millis(150);
 
 /// The test's real-time plant: the paper's linear plant stepped on the wall clock.
 struct RealtimePlant {
@@ -36,12 +46,14 @@ struct RealtimePlant {
     command_v: f64,
     command_at: Instant,
     command_stamp_ns: i64,
+    /// Stamp of the first sample published after the controller was last stopped.
+    stopped_at_ns: i64,
 }
 
 impl RealtimePlant {
     fn new() -> RealtimePlant {
         let now = Instant::now();
-        RealtimePlant { plant: paper_plant(), start: now, k: 0, command_v: 0.0, command_at: now, command_stamp_ns: -1 }
+        RealtimePlant { plant: paper_plant(), start: now, k: 0, command_v: 0.0, command_at: now, command_stamp_ns: -1, stopped_at_ns: i64::MAX }
     }
 
     /// Runs for `d` of wall time; `publish` false plays a plant that is stopped itself (its
@@ -52,6 +64,8 @@ impl RealtimePlant {
     }
 
     fn run_blocking(&mut self, peer: &Peer, d: Duration, publish: bool) -> Stretch {
+        // Refused without CAP_SYS_NICE: then on the default policy, said once by `start`.
+        let _ = feed_ros::scheduling::set_current_thread_fifo(FIFO_PRIORITY + 1);
         let end = Instant::now() + d;
         let mut s = Stretch::default();
         let period_ns = PERIOD.as_nanos() as i64;
@@ -65,6 +79,15 @@ impl RealtimePlant {
                     self.command_v = c.voltage;
                     self.command_at = Instant::now();
                 } else if ns >= self.command_stamp_ns {
+                    let age_ns = self.k as i64 * PERIOD.as_nanos() as i64 - ns;
+                    if ns >= self.stopped_at_ns && age_ns > STALE.as_nanos() as i64 {
+                        s.stale_answers += 1;
+                    }
+                    // As feed_plant_sim's authority: an answer to a sample older than the
+                    // watchdog is refused (the one in flight when the controller was stopped).
+                    if age_ns > WATCHDOG.as_nanos() as i64 {
+                        continue;
+                    }
                     self.command_stamp_ns = ns;
                     self.command_v = c.voltage;
                     self.command_at = Instant::now();
@@ -94,10 +117,21 @@ impl RealtimePlant {
     }
 }
 
+/// SCHED_FIFO priority of the controller and this process (the plant's thread: one above).
+const FIFO_PRIORITY: i32 = 50;
+
 /// Starts the controller on the paper sine with the peer as its real-time plant and runs 2 s.
 async fn start(domain: u16) -> (ControllerProcess, Peer, RealtimePlant, Stretch) {
-    let controller = ControllerProcess::start(domain, &PAPER_SINE_ARGS);
+    let priority = format!("thread_priority:={FIFO_PRIORITY}");
+    let mut args = PAPER_SINE_ARGS.to_vec();
+    args.extend(["-p", &priority]);
+    let controller = ControllerProcess::start(domain, &args);
     let peer = Peer::new(domain);
+    match feed_ros::scheduling::apply(None, Some(FIFO_PRIORITY)) {
+        Ok(a) if a.priority_refused.is_none() => {}
+        Ok(a) => eprintln!("SCHED_FIFO refused ({}): running on the default policy", a.priority_refused.unwrap_or_default()),
+        Err(e) => eprintln!("scheduling: {e}"),
+    }
     peer.wait_for_controller().await;
     let mut plant = RealtimePlant::new();
     let before = plant.run(&peer, Duration::from_secs(2), true);
@@ -124,6 +158,9 @@ fn assert_recovered(what: &str, before: &Stretch, after: &Stretch, settled: &Str
         after.saturated,
         before.saturated
     );
+    // After this process was stopped, the samples of the stop come out of its socket seconds
+    // old: answering them drove the present axis on the past (a 5 s stop: 32 saturated cycles).
+    assert_eq!(after.stale_answers, 0, "{what}: commands answered samples older than {STALE:?}\n{log}");
     // Loose: a descheduled moment on a shared machine costs a few mm; a lost loop costs 50.
     assert!(
         settled.peak_error_m < 2.0 * before.peak_error_m.max(0.005),
@@ -142,6 +179,7 @@ async fn the_loop_comes_back_after_the_controller_is_stopped() {
     let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (controller, peer, mut plant, before) = start(DOMAIN).await;
     for stall in [0.2, 0.75, 2.0, 5.0] {
+        plant.stopped_at_ns = (plant.k as i64 + 1) * PERIOD.as_nanos() as i64;
         controller.signal(libc::SIGSTOP);
         plant.run(&peer, Duration::from_secs_f64(stall), true);
         controller.signal(libc::SIGCONT);

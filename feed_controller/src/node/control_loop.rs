@@ -1,7 +1,7 @@
 //! The loop: one control cycle per `feed/joint_states` sample, references and parameter sets
 //! between cycles, the measurement timeout on a tick.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use super::drill_action::{self, FromLoop, ToLoop};
 use super::io::{command, Inputs, Outputs};
@@ -10,7 +10,7 @@ use crate::drill::{AbortReason, DrillResult, Outcome};
 use crate::messages::{self, CycleInfo};
 use crate::params::{initial_profile, ControllerConfig};
 use crate::sample_gate::{SampleGate, Verdict};
-use crate::supervisor::{Fault, Supervisor};
+use crate::supervisor::{Fault, Supervisor, MAX_BRIDGED_PERIODS};
 use feed_msgs::builtin_interfaces::Time;
 use feed_msgs::msg::{DriveCommand, ReferenceProfile};
 use feed_msgs::sensor_msgs::JointState;
@@ -173,6 +173,7 @@ impl Node {
                 return;
             }
         }
+        let late = self.gate.lateness_s(stamp.to_secs_f64(), received_s) > self.late_after_s();
         let (time_s, period_s) = match self.gate.check(stamp.to_secs_f64(), received_s, position_m) {
             Verdict::Accepted { time_s, interval_s, resynced } => {
                 if resynced {
@@ -185,6 +186,11 @@ impl Node {
             }
             Verdict::Refused(why) => return self.refuse_sample(&why.to_string()),
         };
+        if late {
+            // The freshest there is (the loop waited for a newer one): the usual latency now.
+            self.gate.rebase_latency_floor();
+            self.log.debug(&format!("{} sample came late and none newer followed: its latency is the usual one now", JOINT_STATES.name));
+        }
         if self.counters.refused_burst > 0 {
             self.log.info(&format!(
                 "samples valid again after {} refused ({} since start)",
@@ -321,6 +327,18 @@ impl Node {
         }
     }
 
+    /// Beyond this lateness a sample was queued while this process (or the network) stood
+    /// still: the gap the laws can bridge, `MAX_BRIDGED_PERIODS` periods.
+    fn late_after_s(&self) -> f64 {
+        f64::from(MAX_BRIDGED_PERIODS) * self.config.period_s
+    }
+
+    /// Whether `msg` arrives so late that newer samples of the same burst are on their way.
+    fn is_late(&self, msg: &JointState) -> bool {
+        messages::joint_position(msg).is_ok()
+            && self.gate.lateness_s(msg.header.stamp.to_secs_f64(), self.clock.now_secs()) > self.late_after_s()
+    }
+
     /// `n` queued samples were passed over for a newer one.
     fn skipped(&mut self, n: u64) {
         self.counters.skipped_stale += n;
@@ -453,6 +471,12 @@ fn supersedes(newer: &JointState, kept: &JointState) -> bool {
     }
 }
 
+/// A queued burst has ended when nothing newer came for this long (RustDDS hands over the
+/// samples of a backlog some microseconds apart; a sample a period later is a new one).
+const BURST_QUIET: Duration = Duration::from_micros(500);
+
+type SampleResult = Result<(JointState, ros2_client::MessageInfo), ros2_client::ReadError>;
+
 fn ticker(config: &ControllerConfig) -> tokio::time::Interval {
     let mut i = tokio::time::interval(tick_period(config));
     i.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -485,12 +509,33 @@ pub async fn run(
                 // the network comes after newer ones, and answering it would be refused (older
                 // than the last answered), leaving the whole burst unanswered.
                 let (mut m, mut skipped) = (m, 0);
-                while let Ok(Some(newer)) = inputs.samples.take() {
-                    if m.as_ref().is_err() || m.as_ref().is_ok_and(|(kept, _)| supersedes(&newer.0, kept)) {
-                        m = Ok(newer);
+                let mut take_queued = |m: &mut SampleResult| {
+                    let mut any = false;
+                    while let Ok(Some(newer)) = inputs.samples.take() {
+                        if m.as_ref().is_err() || m.as_ref().is_ok_and(|(kept, _)| supersedes(&newer.0, kept)) {
+                            *m = Ok(newer);
+                        }
+                        skipped += 1;
+                        any = true;
                     }
-                    skipped += 1;
+                    any
+                };
+                take_queued(&mut m);
+                // After this process stood still (SIGSTOP, a long deschedule) the samples of
+                // that time come out of its socket one by one, seconds old: answered as they
+                // come, each command drove the present axis on the past's measurement (a 5 s
+                // stop: 32 saturated cycles). A late sample waits until the burst stops coming
+                // (nothing newer within BURST_QUIET), and the newest is answered.
+                let waited_since = Instant::now();
+                while m.as_ref().is_ok_and(|(msg, _)| node.is_late(msg))
+                    && waited_since.elapsed() < Duration::from_secs_f64(node.config.measurement_timeout_s)
+                {
+                    std::thread::sleep(BURST_QUIET);
+                    if !take_queued(&mut m) {
+                        break;
+                    }
                 }
+                let received = if skipped > 0 { Instant::now() } else { received };
                 node.skipped(skipped);
                 match m {
                     Ok((msg, _)) => node.on_sample(msg, received),

@@ -7,7 +7,10 @@
 //! - it comes from *the* commanding publisher: the first writer that sends a valid command holds the
 //!   axis; another writer's commands are refused (and warned about once per writer) until the
 //!   holder has been silent for `takeover_ns` (a restarted controller then takes over);
-//! - it answers a sample this plant published (the caller knows the stamps it sent);
+//! - it answers a sample this plant published (the caller knows the stamps it sent), and did so
+//!   within the takeover time (`command_timeout_s`): an answer arriving later was computed on an
+//!   axis that has moved on meanwhile, typically the answer a controller had in flight when its
+//!   process was stopped, or a reliable writer's repair after a link came back;
 //! - its stamp is newer than the last applied one: a reordered, older command never overrides a
 //!   newer one, and a duplicate is not applied twice.
 //!
@@ -26,6 +29,8 @@ pub enum Refusal {
     OtherPublisher { first_time: bool },
     #[error("its stamp {stamp_ns} ns answers no sample this plant published recently")]
     UnknownStamp { stamp_ns: i64 },
+    #[error("it answers a sample published {age_ns} ns ago, longer than command_timeout_s: computed on an axis that has moved on")]
+    Late { age_ns: i64 },
     #[error("its stamp {stamp_ns} ns is not newer than the last applied command's ({last_ns} ns): reordered or duplicate")]
     Stale { stamp_ns: i64, last_ns: i64 },
 }
@@ -37,13 +42,14 @@ pub struct Refusals {
     pub out_of_range: u64,
     pub other_publisher: u64,
     pub unknown_stamp: u64,
+    pub late: u64,
     pub stale: u64,
     pub undecodable: u64,
 }
 
 impl Refusals {
     pub fn total(&self) -> u64 {
-        self.non_finite + self.out_of_range + self.other_publisher + self.unknown_stamp + self.stale + self.undecodable
+        self.non_finite + self.out_of_range + self.other_publisher + self.unknown_stamp + self.late + self.stale + self.undecodable
     }
 
     fn count(&mut self, r: &Refusal) {
@@ -52,6 +58,7 @@ impl Refusals {
             Refusal::OutOfRange { .. } => self.out_of_range += 1,
             Refusal::OtherPublisher { .. } => self.other_publisher += 1,
             Refusal::UnknownStamp { .. } => self.unknown_stamp += 1,
+            Refusal::Late { .. } => self.late += 1,
             Refusal::Stale { .. } => self.stale += 1,
         }
     }
@@ -102,10 +109,11 @@ impl<W: Copy + Eq> CommandAuthority<W> {
         self.refusals.total()
     }
 
-    /// Decides on one command from `writer` stamped `stamp_ns`; `stamp_published` says whether the
-    /// plant published a sample with that stamp (recently enough to remember it).
-    pub fn admit(&mut self, writer: W, stamp_ns: i64, voltage_v: f64, stamp_published: bool, now_ns: i64) -> Result<Admitted, Refusal> {
-        let verdict = self.judge(writer, stamp_ns, voltage_v, stamp_published, now_ns);
+    /// Decides on one command from `writer` stamped `stamp_ns`, received at `now_ns`;
+    /// `published_ns` is when the plant published the sample with that stamp (None: not
+    /// recently enough to remember it).
+    pub fn admit(&mut self, writer: W, stamp_ns: i64, voltage_v: f64, published_ns: Option<i64>, now_ns: i64) -> Result<Admitted, Refusal> {
+        let verdict = self.judge(writer, stamp_ns, voltage_v, published_ns, now_ns);
         match &verdict {
             Ok(admitted) => {
                 self.commander = Some((writer, now_ns));
@@ -119,7 +127,7 @@ impl<W: Copy + Eq> CommandAuthority<W> {
         verdict
     }
 
-    fn judge(&mut self, writer: W, stamp_ns: i64, voltage_v: f64, stamp_published: bool, now_ns: i64) -> Result<Admitted, Refusal> {
+    fn judge(&mut self, writer: W, stamp_ns: i64, voltage_v: f64, published_ns: Option<i64>, now_ns: i64) -> Result<Admitted, Refusal> {
         if !voltage_v.is_finite() {
             return Err(Refusal::NonFiniteVoltage(voltage_v));
         }
@@ -135,8 +143,11 @@ impl<W: Copy + Eq> CommandAuthority<W> {
             }
             _ => Admitted::NewCommander,
         };
-        if !stamp_published {
+        let Some(published_ns) = published_ns else {
             return Err(Refusal::UnknownStamp { stamp_ns });
+        };
+        if now_ns - published_ns > self.takeover_ns {
+            return Err(Refusal::Late { age_ns: now_ns - published_ns });
         }
         if let Some(last_ns) = self.last_stamp_ns {
             if stamp_ns <= last_ns {
@@ -160,38 +171,49 @@ mod tests {
     #[test]
     fn absurd_and_non_finite_voltages_are_refused_and_counted() {
         let mut a = authority();
-        assert_eq!(a.admit(1, MS, 1e308, true, 0), Err(Refusal::OutOfRange { voltage_v: 1e308, limit_v: 10.0 }));
-        assert_eq!(a.admit(1, MS, -10.5, true, 0).unwrap_err().to_string(), "voltage -10.5 V is outside the drive's ±10 V");
-        assert!(matches!(a.admit(1, MS, f64::NAN, true, 0), Err(Refusal::NonFiniteVoltage(_))));
-        assert_eq!(a.admit(1, MS, 10.0, true, 0), Ok(Admitted::NewCommander), "the limit itself is a valid command");
+        assert_eq!(a.admit(1, MS, 1e308, Some(0), 0), Err(Refusal::OutOfRange { voltage_v: 1e308, limit_v: 10.0 }));
+        assert_eq!(a.admit(1, MS, -10.5, Some(0), 0).unwrap_err().to_string(), "voltage -10.5 V is outside the drive's ±10 V");
+        assert!(matches!(a.admit(1, MS, f64::NAN, Some(0), 0), Err(Refusal::NonFiniteVoltage(_))));
+        assert_eq!(a.admit(1, MS, 10.0, Some(0), 0), Ok(Admitted::NewCommander), "the limit itself is a valid command");
         assert_eq!(a.refusals(), Refusals { non_finite: 1, out_of_range: 2, ..Refusals::default() });
     }
 
     #[test]
     fn only_answers_to_published_samples_in_stamp_order_are_applied() {
         let mut a = authority();
-        assert!(matches!(a.admit(1, 5 * MS, 1.0, false, 0), Err(Refusal::UnknownStamp { .. })));
-        assert_eq!(a.admit(1, 5 * MS, 1.0, true, 0), Ok(Admitted::NewCommander));
-        assert_eq!(a.admit(1, 7 * MS, 1.0, true, MS), Ok(Admitted::Same));
+        assert!(matches!(a.admit(1, 5 * MS, 1.0, None, 0), Err(Refusal::UnknownStamp { .. })));
+        assert_eq!(a.admit(1, 5 * MS, 1.0, Some(0), 0), Ok(Admitted::NewCommander));
+        assert_eq!(a.admit(1, 7 * MS, 1.0, Some(MS), MS), Ok(Admitted::Same));
         // Reordered: the answer to sample 6 arrives after the one to sample 7.
-        assert_eq!(a.admit(1, 6 * MS, 1.0, true, 2 * MS), Err(Refusal::Stale { stamp_ns: 6 * MS, last_ns: 7 * MS }));
-        assert!(matches!(a.admit(1, 7 * MS, 1.0, true, 2 * MS), Err(Refusal::Stale { .. })), "a duplicate is not applied twice");
-        assert_eq!(a.admit(1, 8 * MS, 1.0, true, 3 * MS), Ok(Admitted::Same));
+        assert_eq!(a.admit(1, 6 * MS, 1.0, Some(2 * MS), 2 * MS), Err(Refusal::Stale { stamp_ns: 6 * MS, last_ns: 7 * MS }));
+        assert!(matches!(a.admit(1, 7 * MS, 1.0, Some(2 * MS), 2 * MS), Err(Refusal::Stale { .. })), "a duplicate is not applied twice");
+        assert_eq!(a.admit(1, 8 * MS, 1.0, Some(3 * MS), 3 * MS), Ok(Admitted::Same));
         assert_eq!(a.refusals(), Refusals { unknown_stamp: 1, stale: 2, ..Refusals::default() });
     }
 
     #[test]
     fn a_second_publisher_is_refused_and_warned_once_until_the_holder_falls_silent() {
         let mut a = authority();
-        assert_eq!(a.admit(1, MS, 0.0, true, 0), Ok(Admitted::NewCommander));
-        assert_eq!(a.admit(2, 2 * MS, 10.0, true, MS), Err(Refusal::OtherPublisher { first_time: true }));
-        assert_eq!(a.admit(2, 3 * MS, 10.0, true, 2 * MS), Err(Refusal::OtherPublisher { first_time: false }));
-        assert_eq!(a.admit(1, 3 * MS, 0.0, true, 2 * MS), Ok(Admitted::Same));
-        assert_eq!(a.admit(3, 4 * MS, 10.0, true, 3 * MS), Err(Refusal::OtherPublisher { first_time: true }), "each intruder is named");
+        assert_eq!(a.admit(1, MS, 0.0, Some(0), 0), Ok(Admitted::NewCommander));
+        assert_eq!(a.admit(2, 2 * MS, 10.0, Some(MS), MS), Err(Refusal::OtherPublisher { first_time: true }));
+        assert_eq!(a.admit(2, 3 * MS, 10.0, Some(2 * MS), 2 * MS), Err(Refusal::OtherPublisher { first_time: false }));
+        assert_eq!(a.admit(1, 3 * MS, 0.0, Some(2 * MS), 2 * MS), Ok(Admitted::Same));
+        assert_eq!(a.admit(3, 4 * MS, 10.0, Some(3 * MS), 3 * MS), Err(Refusal::OtherPublisher { first_time: true }), "each intruder is named");
         // The holder has been silent for longer than the takeover time: a restarted controller takes over.
-        assert_eq!(a.admit(2, 200 * MS, 1.0, true, 103 * MS), Ok(Admitted::NewCommander));
-        assert_eq!(a.admit(1, 201 * MS, 0.0, true, 104 * MS), Err(Refusal::OtherPublisher { first_time: true }));
+        assert_eq!(a.admit(2, 200 * MS, 1.0, Some(103 * MS), 103 * MS), Ok(Admitted::NewCommander));
+        assert_eq!(a.admit(1, 201 * MS, 0.0, Some(104 * MS), 104 * MS), Err(Refusal::OtherPublisher { first_time: true }));
         assert_eq!(a.refusals().other_publisher, 4);
         assert_eq!(a.refusals().total(), 4);
+    }
+
+    #[test]
+    fn an_answer_arriving_after_the_takeover_time_is_refused_as_late() {
+        let mut a = authority();
+        assert_eq!(a.admit(1, MS, 1.0, Some(MS), 2 * MS), Ok(Admitted::NewCommander));
+        // The answer to sample 2 ms, in flight while the controller was stopped, arrives 0.76 s on.
+        assert_eq!(a.admit(1, 2 * MS, 2.5, Some(2 * MS), 762 * MS), Err(Refusal::Late { age_ns: 760 * MS }));
+        // The controller's first answer after it, to a fresh sample, is applied.
+        assert_eq!(a.admit(1, 761 * MS, 0.0, Some(761 * MS), 763 * MS), Ok(Admitted::Same));
+        assert_eq!(a.refusals(), Refusals { late: 1, ..Refusals::default() });
     }
 }

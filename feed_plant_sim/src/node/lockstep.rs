@@ -160,7 +160,7 @@ pub async fn run(
                             continue;
                         }
                         let now_ns = started.elapsed().as_nanos() as i64;
-                        match authority.admit(info.publisher_gid(), t_k, cmd.voltage, true, now_ns) {
+                        match authority.admit(info.publisher_gid(), t_k, cmd.voltage, Some(now_ns), now_ns) {
                             Ok(_) if last => break 'run,
                             Ok(_) => {
                                 latency.record(sent.elapsed().as_nanos() as i64);

@@ -444,7 +444,7 @@ async fn receive(
             Ok((cmd, info)) => {
                 let stamp_ns = cmd.header.stamp.to_nanos();
                 let sent_ns = shared.ring.published_at(stamp_ns);
-                match authority.admit(info.publisher_gid(), stamp_ns, cmd.voltage, sent_ns.is_some(), received_ns) {
+                match authority.admit(info.publisher_gid(), stamp_ns, cmd.voltage, sent_ns, received_ns) {
                     Ok(admitted) => {
                         shared.slot.write(stamp_ns, cmd.voltage, received_ns);
                         if let Some(t) = shared.loop_thread.get() {
