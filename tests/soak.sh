@@ -2,7 +2,8 @@
 # The soak (issue 13): feed_plant_sim (real time, 1 kHz), feed_controller (the paper's 2 Hz sine)
 # and feed_recorder for S seconds (default 120) in a private network namespace, while a sampler
 # reads each process's resident memory (VmRSS) every second. Prints, per process, the RSS once
-# the run has settled (at 10 % of it), at its end, the peak, and the growth per minute between
+# the run has settled (at a quarter of it, at least 30 s in: DDS discovery, histories filling to
+# their depth and the allocator's arenas take the first 20-30 s), at its end, the peak, and the growth per minute between
 # the two; then the loop's own figures (plant cycles and missed ones, controller states, the
 # run's tracking error from the bag). A leak of one allocation per cycle would show as ~60k
 # allocations a minute; the figures are printed, not asserted (a benchmark, not a timed test).
@@ -53,10 +54,16 @@ plant=$!
 # one line per second: t, then VmRSS [kB] of plant, controller, recorder
 rss() { awk '/^VmRSS:/ { print $2 }' "/proc/$1/status" 2>/dev/null || echo 0; }
 start=$(date +%s.%N)
+tick=0
 while kill -0 "$plant" 2>/dev/null && [ ! -e "$work/plant.json" ]; do
-    now=$(date +%s.%N)
-    echo "$(awk -v a="$now" -v b="$start" 'BEGIN { print a - b }') $(rss "$plant") $(rss "$ctl") $(rss "$rec")" >>"$work/rss.txt"
-    sleep 1
+    if [ $((tick % 100)) -eq 0 ]; then
+        now=$(date +%s.%N)
+        echo "$(awk -v a="$now" -v b="$start" 'BEGIN { print a - b }') $(rss "$plant") $(rss "$ctl") $(rss "$rec")" >>"$work/rss.txt"
+    fi
+    tick=$((tick + 1))
+    # 10 ms: the controller is stopped as soon as the plant has finished (as in faults.sh), or
+    # its measurement timeout fires on the plant's end and enters the last-2-s figure
+    sleep 0.01
 done
 kill -INT "$ctl" 2>/dev/null || true
 wait "$plant" 2>/dev/null || true
@@ -75,10 +82,12 @@ def load(p):
         return json.load(open(os.path.join(work, p)))
     except Exception:
         return {}
-print(f"soak: {seconds:.0f} s, {len(rows)} RSS samples")
-print("| process | RSS settled (at 10 %) | RSS at the end | peak RSS | growth settled -> end |")
+print(f"soak: {seconds:.0f} s, {len(rows)} RSS samples (about one a second)")
+print("| process | RSS settled | RSS at the end | peak RSS | growth settled -> end |")
 print("|---|---|---|---|---|")
-settled = next((r for r in rows if r[0] >= 0.1 * seconds), rows[0] if rows else None)
+settled = next((r for r in rows if r[0] >= max(0.25 * seconds, min(30.0, 0.5 * seconds))), rows[0] if rows else None)
+if settled:
+    print(f"settled at {settled[0]:.0f} s")
 end = rows[-1] if rows else None
 for i, name in enumerate(["feed_plant_sim", "feed_controller", "feed_recorder"], start=1):
     if not rows or settled[i] == 0 or end[i] == 0:
