@@ -48,15 +48,7 @@ pub const SAMPLE_PERIOD_TOLERANCE: f64 = 0.05;
 /// jitter, not a wrong rate).
 const SAMPLE_PERIOD_AVERAGE_SAMPLES: f64 = 50.0;
 
-/// The most missing periods a gap may span for the laws to be advanced over it
-/// ([`ControlLaw::bridge`]). Lost or reordered samples leave gaps of a few periods (10 in a row
-/// at 10 % loss: once in 10¹⁰); a longer one is a stalled loop, after which the drive's command
-/// is not known to have held (its watchdog zeroes it: 50 ms for feed_plant_sim; after a stall
-/// of this process its answers may not have arrived at all) and a prediction under the held
-/// command runs away: a node test saw a 57-period bridge under a held 10 V make the velocity
-/// estimate 1.8 m/s of an axis that had not moved. Such a gap is taken as one step, as before,
-/// and beyond `measurement_timeout_s` the laws restart from the measurement.
-pub const MAX_BRIDGED_PERIODS: u32 = 10;
+pub use crate::law::MAX_BRIDGED_PERIODS;
 
 /// Why the command is 0 V this cycle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -257,12 +257,16 @@ fn every_law_bridges_the_gaps_of_ten_percent_random_loss() {
     }
 }
 
-/// Not met (README, Reliability): the extended-state observer's laws (precision.yaml) still
-/// saturate a few cycles at 10 % sample loss, a fraction of what they did; and least squares
-/// (precision.yaml's MRAC) is bridged over lost samples but not over lost commands, whose held
-/// predecessor it cannot know of (its input-error model takes the command it sent as applied).
+/// The extended-state observer's laws at 10 % sample loss: the ESO takes each gap as one step of
+/// its design for the gap's length. Predicting over the gap and correcting once with the
+/// one-period gain, pole placement on the ESO saturated 17 cycles (20 V command steps), with
+/// precision.yaml's settings 20 cycles and 1.01 mm against 0.027 mm without loss; now neither
+/// saturates, and the command steps after a gap stay within 2.5× the loss-free ones.
+/// Not met (README, Reliability): precision.yaml's peak is still 3× its loss-free one, and least
+/// squares (precision.yaml's MRAC) is bridged over lost samples but not over lost commands, whose
+/// held predecessor it cannot know of (its input-error model takes the command it sent as applied).
 #[test]
-fn the_extended_state_observer_laws_saturate_a_fraction_of_what_they_did_at_ten_percent_loss() {
+fn the_extended_state_observer_laws_do_not_saturate_at_ten_percent_sample_loss() {
     let mut ls = precision();
     ls.extend([
         ("controller", Value::string("mrac")),
@@ -282,5 +286,13 @@ fn the_extended_state_observer_laws_saturate_a_fraction_of_what_they_did_at_ten_
         eprintln!("{name}: no loss {base:?}\n  10 % of the samples {samples:?}");
         assert_eq!(base.saturated, 0, "{name}: {base:?}");
         assert!(samples.saturated * 20 < before, "{name}: {samples:?}, {before} saturated cycles before");
+        if name != "precision.yaml mrac least squares" {
+            assert_eq!(samples.saturated, 0, "{name}: {samples:?}");
+            assert!(samples.max_command_step_v <= 2.5 * base.max_command_step_v, "{name}: the command jumps after a gap: {samples:?}");
+            // precision.yaml: 0.082 mm against 0.027 mm (3.0×); on the paper's gains 1.01×
+            assert!(samples.peak_error_mm <= 3.5 * base.peak_error_mm, "{name}: {samples:?} against {base:?}");
+        }
+        let both = run(&cfg, 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
+        eprintln!("  10 % of the samples and of the commands {both:?}");
     }
 }

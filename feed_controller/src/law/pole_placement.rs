@@ -36,7 +36,7 @@ use nalgebra::{Complex, Matrix2, Matrix3, RowVector3, Vector2, Vector3};
 use crate::design::discrete::c2d_foh;
 use crate::design::{self, c2d_zoh, DesignError, ExtendedObserver, PlantModel, ReducedObserver};
 
-use super::{interpolate, ControlLaw, LawOutput, ReferenceMm};
+use super::{interpolate, ControlLaw, LawOutput, ReferenceMm, MAX_BRIDGED_PERIODS};
 
 /// The validated design of the pole-placement law: every matrix the loop needs, computed once.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,6 +68,13 @@ pub struct PolePlacementDesign {
     pub extensions: PolePlacementExtensions,
     /// The discrete extended-state observer (designed at `dt_s` for the delay).
     pub eso: ExtendedObserver,
+    /// The same ESO designed for a sample interval of `n = i + 2` periods (the command held over
+    /// all but the delay at its start), for the sample after a gap of `i + 1` lost ones: one step
+    /// over the whole gap with the correction its length calls for ([`ControlLaw::bridge`]).
+    /// None where that interval cannot be designed for (at 10 Hz, 1500 rad/s poles over 0.3 s
+    /// and more leave the disturbance unobservable in double precision): the ESO then predicts
+    /// over the gap and corrects once.
+    pub eso_over_gap: [Option<ExtendedObserver>; MAX_BRIDGED_PERIODS as usize],
     /// The reduced observer's share of the delayed previous command (0 without delay; `gamma_u`
     /// is then the rest of the period).
     pub gamma_u_prev: Vector2<f64>,
@@ -154,6 +161,7 @@ impl PolePlacementDesign {
         let (_, gamma_y0, gamma_y1) = c2d_foh::<2, 1, 4>(&observer.f, &observer.h_y, dt_s)?;
         let extensions = PolePlacementExtensions::default();
         let eso = design::extended_state_observer(&model, &extensions.eso_poles, dt_s, 0.0)?;
+        let eso_over_gap = eso_over_gaps(&model, &extensions.eso_poles, dt_s, 0.0);
         Ok(PolePlacementDesign {
             model,
             poles,
@@ -171,6 +179,7 @@ impl PolePlacementDesign {
             k_ff_acceleration: k[2] + model.a1 / model.gain,
             extensions,
             eso,
+            eso_over_gap,
             gamma_u_prev: Vector2::zeros(),
             k_integral: k,
             k_i: 0.0,
@@ -206,6 +215,7 @@ impl PolePlacementDesign {
         }
         self.phi = phi2;
         self.eso = eso;
+        self.eso_over_gap = eso_over_gaps(&self.model, &ext.eso_poles, dt, delay);
         if ext.integral {
             let (k, ki) = design::integral_gains(&self.model, &self.poles, ext.integral_pole)?;
             self.k_integral = k;
@@ -228,6 +238,11 @@ impl PolePlacementDesign {
     }
 }
 
+/// [`PolePlacementDesign::eso_over_gap`]: the ESO at `n·dt_s`, n = 2 ..= MAX_BRIDGED_PERIODS + 1.
+fn eso_over_gaps(model: &PlantModel, poles: &[Complex<f64>], dt_s: f64, delay_s: f64) -> [Option<ExtendedObserver>; MAX_BRIDGED_PERIODS as usize] {
+    std::array::from_fn(|i| design::extended_state_observer(model, poles, (i + 2) as f64 * dt_s, delay_s).ok())
+}
+
 /// The running law: the designed matrices plus the observer states.
 #[derive(Clone, Debug)]
 pub struct PolePlacement {
@@ -240,11 +255,14 @@ pub struct PolePlacement {
     /// next `update`; `pending` says they are valid. `u_prev_prev_v` is the one before (it holds
     /// for the delay at the start of the period).
     y_prev_mm: f64,
-    /// The position the ESO steps from at the next `update`: `y_prev_mm`, or after a gap the
-    /// position its own model predicted at the last missing sample.
+    /// The position the ESO steps from at the next `update`: `y_prev_mm` (over a gap too), or
+    /// after a gap it predicted over, the position its model predicted at the last missing sample.
     eso_y_prev_mm: f64,
     u_prev_v: f64,
     u_prev_prev_v: f64,
+    /// After a gap: its length in periods (≥ 2; 1 without one) and the command that held for
+    /// the delay at its start, for the ESO's one step over it at the next `update`.
+    eso_gap: (u32, f64),
     pending: bool,
     estimate: Vector3<f64>,
     /// ESO estimates [v, a, d].
@@ -269,6 +287,7 @@ impl PolePlacement {
             eso_y_prev_mm: 0.0,
             u_prev_v: 0.0,
             u_prev_prev_v: 0.0,
+            eso_gap: (1, 0.0),
             pending: false,
             estimate: Vector3::zeros(),
             eso_estimate: Vector3::zeros(),
@@ -289,6 +308,7 @@ impl PolePlacement {
         self.eso_y_prev_mm = old.eso_y_prev_mm;
         self.u_prev_v = old.u_prev_v;
         self.u_prev_prev_v = old.u_prev_prev_v;
+        self.eso_gap = old.eso_gap;
         self.pending = old.pending;
         self.y_mm = old.y_mm;
         self.r_mm = old.r_mm;
@@ -375,7 +395,13 @@ impl ControlLaw for PolePlacement {
                 + d.gamma_y0 * self.y_prev_mm
                 + d.gamma_y1 * y_mm;
             let held_d = self.eso_estimate[2];
-            self.eso_estimate = d.eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v, y_mm);
+            self.eso_estimate = match (self.eso_gap, d.eso_over_gap.get((self.eso_gap.0 as usize).wrapping_sub(2))) {
+                ((n, u_before_v), Some(Some(over_gap))) if n >= 2 => {
+                    over_gap.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, u_before_v, y_mm)
+                }
+                _ => d.eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v, y_mm),
+            };
+            self.eso_gap = (1, 0.0);
             // Holding still within the dead band: the disturbance estimate stops, or the axis held
             // by static friction would see it ramp to breakaway and hunt (stick-slip) around r.
             let band = d.extensions.hold_deadband_mm;
@@ -422,11 +448,12 @@ impl ControlLaw for PolePlacement {
     /// the two last commands, as a normal step does):
     /// - the reduced-order observer, which takes the position as an input (first-order hold),
     ///   steps on the position interpolated between the two samples;
-    /// - the ESO, which carries its own model of the position, predicts: its step without a
-    ///   correction ([`crate::design::ExtendedObserver::predict`]), so the disturbance estimate
-    ///   holds over the gap and the one correction comes with the measurement. (Interpolated
-    ///   positions, which the held command did not produce, drove its disturbance estimate:
-    ///   20 V command steps at 10 % loss with the default 1500 rad/s poles.)
+    /// - the ESO, which carries its own model of the position, takes the whole gap as one step
+    ///   at the next `update`: its design for that interval ([`PolePlacementDesign::eso_over_gap`]),
+    ///   whose correction is the one the gap's length calls for. (Interpolated positions, which
+    ///   the held command did not produce, drove its disturbance estimate: 20 V command steps at
+    ///   10 % loss with the default 1500 rad/s poles; predicting over the gap and correcting once
+    ///   with the one-period gain left it ringing: 20 saturated cycles of 4,500.)
     /// - the integral accumulates the interpolated `y − r` unless the held command saturates.
     fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm) {
         if !self.pending || !y_mm.is_finite() || !r.position.is_finite() {
@@ -434,6 +461,11 @@ impl ControlLaw for PolePlacement {
         }
         let d = &self.design;
         let (y_then, r_then, n) = (self.y_prev_mm, self.r_mm, missing + 1);
+        // One step over the gap where designed for its length; else predicted (below).
+        let over_gap = self.design.eso_over_gap.get(n as usize - 2).is_some_and(|e| e.is_some());
+        if over_gap {
+            self.eso_gap = (n, self.u_prev_prev_v);
+        }
         let integrate = d.extensions.integral && !self.saturated && r_then.is_finite();
         let limit = d.extensions.integral_limit_v / d.k_i.abs().max(f64::MIN_POSITIVE);
         for i in 1..n {
@@ -443,9 +475,11 @@ impl ControlLaw for PolePlacement {
                 + d.gamma_u_prev * self.u_prev_prev_v
                 + d.gamma_y0 * self.y_prev_mm
                 + d.gamma_y1 * y_i;
-            let (eso, y_predicted) = d.eso.predict(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v);
-            self.eso_estimate = eso;
-            self.eso_y_prev_mm = y_predicted;
+            if !over_gap {
+                let (eso, y_predicted) = d.eso.predict(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v);
+                self.eso_estimate = eso;
+                self.eso_y_prev_mm = y_predicted;
+            }
             if integrate {
                 let r_i = interpolate(r_then, r.position, i, n);
                 self.integral_mm_s = (self.integral_mm_s + (y_i - r_i) * d.dt_s).clamp(-limit, limit);
