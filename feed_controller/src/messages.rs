@@ -144,13 +144,6 @@ pub fn joint_position(msg: &JointState) -> Result<f64, SampleError> {
     Ok(y)
 }
 
-/// The command [V] the drive reports it held over the period before the sample: the joint's
-/// `effort`, when there is one, finite and within ±`limit_v` (anything else says nothing).
-pub fn joint_held_command_v(msg: &JointState, limit_v: f64) -> Option<f64> {
-    let index = if msg.name.is_empty() { 0 } else { msg.name.iter().position(|n| n == JOINT_NAME)? };
-    msg.effort.get(index).copied().filter(|u| u.is_finite() && u.abs() <= limit_v)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

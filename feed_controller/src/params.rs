@@ -157,8 +157,6 @@ pub static PARAMS: ParamTable = ParamTable {
             "Drill cycle: rate of the action's feedback messages."),
         double("measurement_timeout_s", 0.1, Range::DoubleAbove { min: 0.0, max: 60.0 }, "s",
             "A measurement older than this commands 0 V and raises the fault flag."),
-        flag("measurement.effort_is_held_command", true,
-            "The feed/joint_states effort is the command [V] the drive held over the period before the sample (feed_plant_sim's): where it differs from the last one sent (lost, late), the laws take it in. false for a drive whose effort is something else (a torque, a current)."),
         double("plausibility.position_margin_m", 0.01, Range::Double { min: 0.0, max: 10.0 }, "m",
             "A feed/joint_states position outside [stroke.min_m − margin, stroke.max_m + margin] is refused (counted in ControllerState.refused_joint_states; no command answers it)."),
         double("plausibility.velocity_max_m_s", 0.0, Range::Double { min: 0.0, max: 1e4 }, "m/s",
@@ -274,8 +272,6 @@ pub struct ControllerConfig {
     pub mrac_rd3: MracRd3Config,
     pub stroke: Stroke,
     pub measurement_timeout_s: f64,
-    /// `measurement.effort_is_held_command`.
-    pub effort_is_held_command: bool,
     pub bumpless_transfer_time_s: f64,
     pub friction_compensation: FrictionCompensationConfig,
     /// Known command delay the laws predict over [s].
@@ -527,7 +523,6 @@ impl ControllerConfig {
             mrac_rd3,
             stroke,
             measurement_timeout_s,
-            effort_is_held_command: set.bool("measurement.effort_is_held_command"),
             bumpless_transfer_time_s,
             friction_compensation,
             delay_compensation_s,

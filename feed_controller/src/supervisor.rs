@@ -145,9 +145,6 @@ pub struct Supervisor {
     friction: FrictionCompensator,
     /// The compensation applied at the last cycle [V].
     last_friction_v: f64,
-    /// The drive's report for the coming update ([`Supervisor::drive_held`]).
-    drive_held_v: Option<f64>,
-    commands_not_applied: u64,
     last_time_s: f64,
     mean_period_s: f64,
     /// The mean spacing per period spanned (a gap of k whole periods counts k times) and the
@@ -177,8 +174,6 @@ impl Supervisor {
             last_y_mm: 0.0,
             friction: FrictionCompensator::new(&config.friction_compensation),
             last_friction_v: 0.0,
-            drive_held_v: None,
-            commands_not_applied: 0,
             last_time_s: f64::NAN,
             mean_period_s: config.period_s,
             mean_sampling_period_s: config.period_s,
@@ -371,19 +366,6 @@ impl Supervisor {
         self.mrac_rd3.reset_adaptation();
     }
 
-    /// The drive's report, with the coming sample, of the command it held over the period
-    /// before it (a `feed/joint_states` effort): where it differs from the last command sent,
-    /// that one was lost or late, and the next [`Supervisor::update`] has the laws take in the
-    /// held one ([`ControlLaw::correct_applied`]). A drive that reports nothing: as sent.
-    pub fn drive_held(&mut self, held_v: f64) {
-        self.drive_held_v = Some(held_v);
-    }
-
-    /// Cycles at which the drive reported holding another command than the last one sent.
-    pub fn commands_not_applied(&self) -> u64 {
-        self.commands_not_applied
-    }
-
     /// One cycle with a measurement taken now.
     pub fn update(&mut self, time_s: f64, period_s: f64, position_m: f64) -> ControllerOutput {
         self.update_measured(time_s, period_s, position_m, time_s)
@@ -410,7 +392,6 @@ impl Supervisor {
     }
 
     fn update_laws(&mut self, time_s: f64, period_s: f64, position_m: f64, measurement_time_s: f64) -> ControllerOutput {
-        let drive_held_v = self.drive_held_v.take();
         let fault = if !position_m.is_finite() {
             Fault::InvalidMeasurement
         } else if !(time_s - measurement_time_s <= self.config.measurement_timeout_s) {
@@ -463,16 +444,6 @@ impl Supervisor {
                 mid_jerk: Millimetre::from_metres(ahead.acceleration_m_s2 - start.acceleration_m_s2) / dt,
             },
         };
-        if let Some(held_v) = drive_held_v.filter(|u| u.is_finite() && self.started && (u - self.last_applied_v).abs() > 1e-9) {
-            // The drive held another command than the last one sent (that one was lost or came
-            // too late): the laws take in what really acted over the last period (and over a gap).
-            let net = held_v - self.last_friction_v;
-            self.pole_placement.correct_applied(net);
-            self.mrac_paper.correct_applied(net);
-            self.mrac_rd3.correct_applied(net);
-            self.last_applied_v = held_v;
-            self.commands_not_applied += 1;
-        }
         if missing > 0 && missing <= MAX_BRIDGED_PERIODS {
             // Samples were lost (the stamps advanced by more than a period): the drive held the
             // last command meanwhile; every law is advanced over those periods first, so each

@@ -112,12 +112,6 @@ struct Run {
 
 /// `seconds` of the paper's 2 Hz sine at 1 kHz through `net`.
 fn run(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network) -> Run {
-    run_reporting(cfg, seconds, net, false)
-}
-
-/// [`run`]; with `report_held` each sample carries the command the drive held over the period
-/// before it (feed_plant_sim's `effort`), which the controller is given.
-fn run_reporting(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network, report_held: bool) -> Run {
     let mut sup = Supervisor::new(cfg).unwrap();
     sup.set_profile(&ReferenceProfile::PAPER_SINE).unwrap();
     let mut plant = plant();
@@ -125,8 +119,7 @@ fn run_reporting(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network, r
     let steps = (seconds / dt).round() as usize;
     // In flight: samples (arrival, stamp index, position, the answer's delay) and commands
     // (arrival, stamp index, V).
-    let mut samples: Vec<(f64, usize, f64, Option<f64>, f64)> = Vec::new();
-    let mut held_v = 0.0;
+    let mut samples: Vec<(f64, usize, f64, Option<f64>)> = Vec::new();
     let mut commands: Vec<(f64, usize, f64)> = Vec::new();
     let mut last_answered: Option<usize> = None;
     let mut last_time = f64::NAN;
@@ -138,7 +131,7 @@ fn run_reporting(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network, r
         let t = k as f64 * dt;
         // The plant samples at t_k.
         match net.fate(k) {
-            (Some(up), down) => samples.push((t + up, k, plant.measured_position_m(), down, held_v)),
+            (Some(up), down) => samples.push((t + up, k, plant.measured_position_m(), down)),
             (None, _) => lost += 1,
         }
         // The plant steps 0.9 of a period after the sample (it waits that long for its answer).
@@ -146,7 +139,7 @@ fn run_reporting(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network, r
         // Every sample arrived by then, in arrival order, is answered at once (or refused).
         samples.sort_by(|a, b| a.0.total_cmp(&b.0));
         while samples.first().is_some_and(|s| s.0 <= step_at) {
-            let (arrival, j, y, down, held) = samples.remove(0);
+            let (arrival, j, y, down) = samples.remove(0);
             if last_answered.is_some_and(|l| j <= l) {
                 refused += 1;
                 continue;
@@ -155,9 +148,6 @@ fn run_reporting(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network, r
             let period_s = if last_time.is_finite() { time_s - last_time } else { dt };
             last_time = time_s;
             last_answered = Some(j);
-            if report_held {
-                sup.drive_held(held);
-            }
             let out = sup.update(time_s, period_s, y);
             answered += 1;
             if time_s >= 1.0 {
@@ -186,7 +176,6 @@ fn run_reporting(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network, r
         });
         let u = applied.map_or(0.0, |a| a.1);
         plant.step_with_delay(u, from_arrival);
-        held_v = u;
     }
     Run { peak_error_mm: peak, saturated, max_command_step_v: max_step, answered, refused, lost }
 }
@@ -305,7 +294,5 @@ fn the_extended_state_observer_laws_do_not_saturate_at_ten_percent_sample_loss()
         }
         let both = run(&cfg, 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
         eprintln!("  10 % of the samples and of the commands {both:?}");
-        let reported = run_reporting(&cfg, 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)), true);
-        eprintln!("  the same, the drive reporting the command it held {reported:?}");
     }
 }

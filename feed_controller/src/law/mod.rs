@@ -63,13 +63,6 @@ pub trait ControlLaw {
     /// winds up while the command saturates or while another law is in charge.
     fn applied(&mut self, u_applied_v: f64, saturated: bool);
 
-    /// The drive reports that over the last period it held `u_applied_v` (net of the friction
-    /// compensation), not the command `applied` was told of: that command was lost or came too
-    /// late, and the drive kept its predecessor. Before this sample's `bridge` and `update`, the
-    /// states that took in the previous command (observer inputs, regressor filters) take this
-    /// one instead. Does nothing when the law has no step pending.
-    fn correct_applied(&mut self, u_applied_v: f64);
-
     /// Brings the law's internal states to the plant as it is now (position `y_mm`, velocity and
     /// acceleration estimates, last applied command), for a start or a bumpless switch to this law.
     fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64);

@@ -444,14 +444,6 @@ impl ControlLaw for PolePlacement {
         self.y_valid = false;
     }
 
-    fn correct_applied(&mut self, u_applied_v: f64) {
-        // The observers step at the next `update` (and `bridge`) on `u_prev_v`: nothing else
-        // has taken it in yet.
-        if self.pending && u_applied_v.is_finite() {
-            self.u_prev_v = u_applied_v;
-        }
-    }
-
     /// Over each missing period, with the held command (the first one still splits at δ between
     /// the two last commands, as a normal step does):
     /// - the reduced-order observer, which takes the position as an input (first-order hold),

@@ -201,11 +201,6 @@ impl Node {
             self.counters.refused_burst = 0;
         }
         self.note_interruption(received_s);
-        if self.config.effort_is_held_command {
-            if let Some(held_v) = messages::joint_held_command_v(&msg, self.config.model.command_limit_v) {
-                self.supervisor.drive_held(held_v);
-            }
-        }
         let t0 = Instant::now();
         let out = self.supervisor.update(time_s, period_s, position_m);
         let compute_time_s = t0.elapsed().as_secs_f64();

@@ -22,10 +22,9 @@ impl Endpoints {
     }
 }
 
-/// The sample message for one measurement; its effort is the command [V] the drive held over
-/// the period before it (the controller sees a lost or late command there).
-pub fn joint_state(stamp_ns: i64, position_m: f64, held_v: f64) -> JointState {
-    JointState { effort: vec![held_v], ..topics::feed_joint_state(Time::from_nanos(stamp_ns), position_m) }
+/// The sample message for one measurement.
+pub fn joint_state(stamp_ns: i64, position_m: f64) -> JointState {
+    topics::feed_joint_state(Time::from_nanos(stamp_ns), position_m)
 }
 
 /// Logs refused commands without flooding: the 1st, 2nd, 4th, 8th, ... refusal.
@@ -45,7 +44,7 @@ mod tests {
     use super::*;
     #[test]
     fn joint_state_carries_the_feed_joint_stamped() {
-        let js = joint_state(1_500_000_000, 0.01, 0.0);
+        let js = joint_state(1_500_000_000, 0.01);
         assert_eq!((js.header.stamp.sec, js.header.stamp.nanosec), (1, 500_000_000));
         assert_eq!(js.name, vec!["feed_joint"]);
         assert_eq!(js.position, vec![0.01]);

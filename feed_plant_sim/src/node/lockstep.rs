@@ -105,8 +105,8 @@ pub async fn run(
             log.warn(&format!("cannot publish /clock: {e}"));
         }
     };
-    let publish_sample = |t_ns: i64, y: f64, held_v: f64| {
-        if let Err(e) = ep.joint_states.publish(joint_state(t_ns, y, held_v)) {
+    let publish_sample = |t_ns: i64, y: f64| {
+        if let Err(e) = ep.joint_states.publish(joint_state(t_ns, y)) {
             log.warn(&format!("cannot publish {} at t = {t_ns} ns: {e}", JOINT_STATES.name));
         }
     };
@@ -116,8 +116,6 @@ pub async fn run(
     let mut k: u64 = 0;
     let mut ignored: u64 = 0;
     let mut wall_at_end: Option<Duration> = None;
-    // The command applied over the last step (0 V before the first).
-    let mut held_v = 0.0;
     publish_clock(0);
     'run: loop {
         // Accepted parameter changes take effect here, between two periods.
@@ -134,7 +132,7 @@ pub async fn run(
         }
         let t_k = k as i64 * period_ns;
         let y = plant.measured_position_m();
-        publish_sample(t_k, y, held_v);
+        publish_sample(t_k, y);
         // The final sample is waited for like any other (and re-sent), but its answer is not
         // applied: exiting at once could lose the last /clock and sample still in the writers'
         // queues, and the answer proves they arrived. A controller that has gone gets
@@ -204,13 +202,12 @@ pub async fn run(
                     }
                     // /clock too (same time, never backwards): a sim-time controller may wait for it.
                     publish_clock(t_k);
-                    publish_sample(t_k, y, held_v);
+                    publish_sample(t_k, y);
                     sent = Instant::now();
                 },
             }
         };
         plant.step(u);
-        held_v = u;
         k += 1;
         stats.cycles = k;
         publish_clock(k as i64 * period_ns);

@@ -284,7 +284,7 @@ impl LoopCore {
         ring.push(stamp_ns, now_ns);
         self.last_stamp_ns = stamp_ns;
         self.sampled_ns = now_ns;
-        let queued = outbox.push(Sample { stamp_ns, position_m: self.plant.measured_position_m(), held_v: self.held_v });
+        let queued = outbox.push(Sample { stamp_ns, position_m: self.plant.measured_position_m() });
         if !queued {
             self.stats.dropped_samples += 1;
             if self.stats.dropped_samples.is_power_of_two() {
@@ -398,7 +398,7 @@ fn publish_samples(shared: Arc<Shared>, publisher: Publisher<JointState>, events
     let mut failures = 0u64;
     loop {
         while let Some(s) = shared.outbox.pop() {
-            if let Err(e) = publisher.publish(joint_state(s.stamp_ns, s.position_m, s.held_v)) {
+            if let Err(e) = publisher.publish(joint_state(s.stamp_ns, s.position_m)) {
                 failures += 1;
                 if failures.is_power_of_two() {
                     let _ = events.try_send(Event::PublishFailed { count: failures, reason: e.to_string() });

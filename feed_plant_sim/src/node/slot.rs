@@ -128,8 +128,6 @@ pub const OUTBOX: usize = 256;
 pub struct Sample {
     pub stamp_ns: i64,
     pub position_m: f64,
-    /// The command held over the period before the sample [V] (published as its effort).
-    pub held_v: f64,
 }
 
 /// Bounded SPSC ring from the loop (the only producer) to the publishing thread (the only consumer).
@@ -142,7 +140,6 @@ pub struct Outbox {
     tail: AtomicUsize,
     stamps: [AtomicI64; OUTBOX],
     positions: [AtomicU64; OUTBOX],
-    held: [AtomicU64; OUTBOX],
 }
 
 impl Default for Outbox {
@@ -152,7 +149,6 @@ impl Default for Outbox {
             tail: AtomicUsize::new(0),
             stamps: std::array::from_fn(|_| AtomicI64::new(0)),
             positions: std::array::from_fn(|_| AtomicU64::new(0)),
-            held: std::array::from_fn(|_| AtomicU64::new(0)),
         }
     }
 }
@@ -172,7 +168,6 @@ impl Outbox {
         let i = head % OUTBOX;
         self.stamps[i].store(sample.stamp_ns, Ordering::Relaxed);
         self.positions[i].store(sample.position_m.to_bits(), Ordering::Relaxed);
-        self.held[i].store(sample.held_v.to_bits(), Ordering::Relaxed);
         self.head.store(head + 1, Ordering::Release);
         true
     }
@@ -187,7 +182,6 @@ impl Outbox {
         let sample = Sample {
             stamp_ns: self.stamps[i].load(Ordering::Relaxed),
             position_m: f64::from_bits(self.positions[i].load(Ordering::Relaxed)),
-            held_v: f64::from_bits(self.held[i].load(Ordering::Relaxed)),
         };
         self.tail.store(tail + 1, Ordering::Release);
         Some(sample)
@@ -247,10 +241,10 @@ mod tests {
         let o = Outbox::new();
         assert_eq!(o.pop(), None);
         for k in 0..OUTBOX as i64 {
-            assert!(o.push(Sample { stamp_ns: k, position_m: k as f64, held_v: 0.0 }));
+            assert!(o.push(Sample { stamp_ns: k, position_m: k as f64 }));
         }
-        assert!(!o.push(Sample { stamp_ns: -1, position_m: 0.0, held_v: 0.0 }), "full: refused, nothing overwritten");
-        assert_eq!(o.pop(), Some(Sample { stamp_ns: 0, position_m: 0.0, held_v: 0.0 }));
+        assert!(!o.push(Sample { stamp_ns: -1, position_m: 0.0 }), "full: refused, nothing overwritten");
+        assert_eq!(o.pop(), Some(Sample { stamp_ns: 0, position_m: 0.0 }));
         while o.pop().is_some() {}
 
         let o = Arc::new(Outbox::new());
@@ -258,7 +252,7 @@ mod tests {
         let producer = std::thread::spawn(move || {
             let mut k = 0i64;
             while k < 200_000 {
-                if p.push(Sample { stamp_ns: k, position_m: k as f64 * 0.5, held_v: 0.0 }) {
+                if p.push(Sample { stamp_ns: k, position_m: k as f64 * 0.5 }) {
                     k += 1;
                 }
             }
@@ -266,7 +260,7 @@ mod tests {
         let mut expected = 0i64;
         while expected < 200_000 {
             if let Some(s) = o.pop() {
-                assert_eq!(s, Sample { stamp_ns: expected, position_m: expected as f64 * 0.5, held_v: 0.0 });
+                assert_eq!(s, Sample { stamp_ns: expected, position_m: expected as f64 * 0.5 });
                 expected += 1;
             }
         }

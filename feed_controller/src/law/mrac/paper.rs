@@ -112,8 +112,6 @@ pub struct MracPaper {
     /// bλ/(s+λ), shared by the u- and y-filters (Eq. 20 with n − 1 = 1).
     lag: Zoh<1>,
     w1: f64,
-    /// `w1` before the last `applied` stepped it (for [`ControlLaw::correct_applied`]).
-    w1_before_applied: f64,
     w2: f64,
     /// 1/L(s) = 1/(s + a) applied to each regressor component.
     l_inv: Zoh<1>,
@@ -168,7 +166,6 @@ impl MracPaper {
             model_state: Vector2::zeros(),
             lag,
             w1: 0.0,
-            w1_before_applied: 0.0,
             w2: 0.0,
             l_inv,
             w_over_l: Vector4::zeros(),
@@ -269,18 +266,10 @@ impl ControlLaw for MracPaper {
         if self.adaptation_enabled && !saturated {
             self.adapt();
         }
-        self.w1_before_applied = self.w1;
         self.w1 = self.lag.ad[0] * self.w1 + self.lag.bd[0] * u_applied_v;
         self.last_applied_v = u_applied_v;
         self.sample_valid = false;
         self.primed = true;
-    }
-
-    fn correct_applied(&mut self, u_applied_v: f64) {
-        if self.primed && !self.sample_valid && u_applied_v.is_finite() {
-            self.w1 = self.lag.ad[0] * self.w1_before_applied + self.lag.bd[0] * u_applied_v;
-            self.last_applied_v = u_applied_v;
-        }
     }
 
     /// Reference model onto the plant (ym = y, ẏm = v; ÿm follows from r), the u- and y-filters

@@ -269,9 +269,6 @@ pub struct MracRd3 {
     /// 1/Λ(s) with states [z, ż]; ω = [pf·ż, pf²·z].
     inv_lambda: Zoh<2>,
     u_filter: Vector2<f64>,
-    /// The u-filter and Wm(s)·u before the last `applied` stepped them (for
-    /// [`ControlLaw::correct_applied`]).
-    u_filters_before_applied: (Vector2<f64>, Vector3<f64>),
     y_filter: Vector2<f64>,
     theta: Vector6<f64>,
     rho: f64,
@@ -364,7 +361,6 @@ impl MracRd3 {
             wm_bank: SMatrix::zeros(),
             inv_lambda,
             u_filter: Vector2::zeros(),
-            u_filters_before_applied: (Vector2::zeros(), Vector3::zeros()),
             y_filter: Vector2::zeros(),
             theta: Vector6::from(theta_initial),
             rho: cfg.rho_initial,
@@ -609,19 +605,13 @@ impl ControlLaw for MracRd3 {
             let x = self.wm_f.column(0).into_owned();
             self.wm_f.set_column(0, &self.wm.step_held(&x, g));
         }
-        self.u_filters_before_applied = (self.u_filter, self.wm_bank.column(WM_BANK_SAMPLED).into_owned());
-        self.step_u_filters(u_applied_v);
+        self.u_filter = self.inv_lambda.step_held(&self.u_filter, u_applied_v);
+        let mut uf = self.wm_bank.column_mut(WM_BANK_SAMPLED);
+        let next = self.wm.step_held(&uf.clone_owned(), u_applied_v);
+        uf.copy_from(&next);
+        self.last_applied_v = u_applied_v;
         self.sample_valid = false;
         self.primed = true;
-    }
-
-    fn correct_applied(&mut self, u_applied_v: f64) {
-        if self.primed && !self.sample_valid && u_applied_v.is_finite() {
-            let (u_filter, uf) = self.u_filters_before_applied;
-            self.u_filter = u_filter;
-            self.wm_bank.set_column(WM_BANK_SAMPLED, &uf);
-            self.step_u_filters(u_applied_v);
-        }
     }
 
     /// Reference model onto the plant (ym = y, ẏm = v, ÿm = a); the u-filter onto its steady
@@ -658,17 +648,6 @@ impl ControlLaw for MracRd3 {
 }
 
 impl MracRd3 {
-    /// The filters of the applied command over one period: 1/Λ(s)·u and Wm(s)·u.
-    fn step_u_filters(&mut self, u_applied_v: f64) {
-        self.u_filter = self.inv_lambda.step_held(&self.u_filter, u_applied_v);
-        let mut uf = self.wm_bank.column_mut(WM_BANK_SAMPLED);
-        let next = self.wm.step_held(&uf.clone_owned(), u_applied_v);
-        uf.copy_from(&next);
-        self.last_applied_v = u_applied_v;
-    }
-}
-
-impl MracRd3 {
     /// A re-configured law (another adaptation law, its settings, the guard) takes over the
     /// regressor filters, the reference model and the friction regressor's filters of `old`
     /// when both use the same filters (rate, Λ, Wm): they describe the plant's true history,
@@ -683,7 +662,6 @@ impl MracRd3 {
         self.model_state = old.model_state;
         self.wm_bank = old.wm_bank;
         self.u_filter = old.u_filter;
-        self.u_filters_before_applied = old.u_filters_before_applied;
         self.y_filter = old.y_filter;
         self.derivatives = old.derivatives;
         self.omega = old.omega;
