@@ -176,6 +176,24 @@ impl SampleGate {
         self.limits = limits;
     }
 
+    /// How much later than usual a sample stamped `stamp_s` arrives at `received_s`: its
+    /// `received − stamp` above the floor [s] (0 before the first accepted sample).
+    pub fn lateness_s(&self, stamp_s: f64, received_s: f64) -> f64 {
+        match self.last {
+            Some(last) => (received_s - stamp_s) - (self.latency_floor_s + (received_s - last.received_s) * CLOCK_DRIFT_MAX),
+            None => 0.0,
+        }
+    }
+
+    /// The last accepted sample's `received − stamp` becomes the floor: it came late and no
+    /// fresher one followed, so the source's latency (or its clock's offset) has grown: a
+    /// lockstep plant on its own clock that ran slower than real time, a longer network path.
+    pub fn rebase_latency_floor(&mut self) {
+        if let Some(last) = self.last {
+            self.latency_floor_s = last.received_s - last.stamp_s;
+        }
+    }
+
     /// Stamp [s] of the last accepted sample.
     pub fn last_stamp_s(&self) -> Option<f64> {
         self.last.map(|s| s.stamp_s)

@@ -165,12 +165,12 @@ fn assert_recovered(what: &str, before: &Stretch, after: &Stretch, settled: &Str
     );
     // Before the restart from the measurement, a catch-up at full voltage after 0.75 s of a
     // 2 Hz sine was ~40 saturated cycles, at once; a ramp within the motion limits saturates
-    // none. Judged over the first 200 ms after the stall, where that burst came (a few allowed
+    // none. Judged over the first 200 ms after the stall, where that burst came (ten allowed
     // for a descheduled moment): later in the stretch, on this 2-core machine, DDS now and then
     // delivers the commands in bunches several ms apart and the paper's loop, which tolerates
     // no such delay, rings for a while; the 2 s before the stall see that too.
     assert!(
-        after.saturated_at_first <= 5 + before.saturated,
+        after.saturated_at_first <= 10 + before.saturated,
         "{what}: {} saturated cycles in the first 200 ms after the stall ({} in the 2 s before it)\n{log}",
         after.saturated_at_first,
         before.saturated

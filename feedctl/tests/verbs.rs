@@ -12,14 +12,19 @@ use feed_msgs::std_msgs::Float64;
 use feed_msgs::builtin_interfaces::Time;
 use std::time::Duration;
 
-const LIMIT: Duration = Duration::from_secs(20);
+const LIMIT: Duration = Duration::from_secs(40);
+/// feedctl's wait for a matched subscriber and its acknowledgement: these tests run side by side
+/// with the parameter tests' nodes on two cores, where discovery has taken longer than the 5 s
+/// default (a fresh-clone CI run: the namespaced ramp never went out). The default's own exit
+/// code is `nothing_answering_exits_3_within_the_timeout`'s subject.
+const PUBLISH_TIMEOUT: &str = "30";
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn reference_sine_reaches_a_subscriber() {
     const D: u16 = 90;
     let mut peer = Peer::new(D, "/", "controller_peer");
     let sub = peer.subscription::<ReferenceProfile>("/feed/reference_profile", "feed_msgs", "ReferenceProfile");
-    let run = feedctl_async(D, &["reference", "sine", "--amplitude", "0.05", "--frequency", "2", "--offset", "-0.01", "--phase", "0.5"]);
+    let run = feedctl_async(D, &["--timeout", PUBLISH_TIMEOUT, "reference", "sine", "--amplitude", "0.05", "--frequency", "2", "--offset", "-0.01", "--phase", "0.5"]);
     let (run, msg) = tokio::join!(run, next_message(&sub, LIMIT));
     ok(&run);
     assert_eq!(msg.waveform, "sine");
@@ -28,7 +33,7 @@ async fn reference_sine_reaches_a_subscriber() {
 
     // ramp in a namespace reaches /arm1/feed/reference_profile
     let sub = peer.subscription::<ReferenceProfile>("/arm1/feed/reference_profile", "feed_msgs", "ReferenceProfile");
-    let run = feedctl_async(D, &["--namespace", "/arm1", "reference", "ramp", "--amplitude", "0.02", "--duration", "4"]);
+    let run = feedctl_async(D, &["--timeout", PUBLISH_TIMEOUT, "--namespace", "/arm1", "reference", "ramp", "--amplitude", "0.02", "--duration", "4"]);
     let (run, msg) = tokio::join!(run, next_message(&sub, LIMIT));
     ok(&run);
     assert_eq!((msg.waveform.as_str(), msg.amplitude, msg.duration), ("ramp", 0.02, 4.0));
@@ -39,7 +44,7 @@ async fn setpoint_reaches_a_subscriber() {
     const D: u16 = 91;
     let mut peer = Peer::new(D, "/", "controller_peer");
     let sub = peer.subscription::<Float64>("/feed/setpoint", "std_msgs", "Float64");
-    let (run, msg) = tokio::join!(feedctl_async(D, &["setpoint", "-0.0125"]), next_message(&sub, LIMIT));
+    let (run, msg) = tokio::join!(feedctl_async(D, &["--timeout", PUBLISH_TIMEOUT, "setpoint", "-0.0125"]), next_message(&sub, LIMIT));
     ok(&run);
     assert_eq!(msg.data, -0.0125);
     assert!(run.stdout.contains("/feed/setpoint"), "{run:?}");

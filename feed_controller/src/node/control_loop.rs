@@ -67,8 +67,6 @@ pub struct Node {
     rejected_references: u64,
     counters: Counters,
     gate: SampleGate,
-    /// The usual publication age of the samples, to see a late one.
-    delivery: Delivery,
     /// A timeout was signalled since the last sample.
     timed_out: bool,
     /// What /rosout was last told about the sample spacing and the MRAC guard.
@@ -102,7 +100,6 @@ impl Node {
             rejected_references: 0,
             counters: Counters::default(),
             gate,
-            delivery: Delivery::default(),
             timed_out: false,
             period_mismatch: false,
             guard_trips: 0,
@@ -161,9 +158,7 @@ impl Node {
     }
 
     /// One `feed/joint_states` sample.
-    /// One `feed/joint_states` sample, `age_s` after its publication (None: no source
-    /// timestamp).
-    fn on_sample(&mut self, msg: JointState, age_s: Option<f64>, received: Instant) {
+    fn on_sample(&mut self, msg: JointState, received: Instant) {
         let position_m = match messages::joint_position(&msg) {
             Ok(y) => y,
             Err(e) => return self.refuse_sample(&e.to_string()),
@@ -178,6 +173,7 @@ impl Node {
                 return;
             }
         }
+        let late = self.gate.lateness_s(stamp.to_secs_f64(), received_s) > self.late_after_s();
         let (time_s, period_s) = match self.gate.check(stamp.to_secs_f64(), received_s, position_m) {
             Verdict::Accepted { time_s, interval_s, resynced } => {
                 if resynced {
@@ -190,8 +186,10 @@ impl Node {
             }
             Verdict::Refused(why) => return self.refuse_sample(&why.to_string()),
         };
-        if let Some(age_s) = age_s {
-            self.delivery.accepted(age_s, received_s);
+        if late {
+            // The freshest there is (the loop waited for a newer one): the usual latency now.
+            self.gate.rebase_latency_floor();
+            self.log.debug(&format!("{} sample came late and none newer followed: its latency is the usual one now", JOINT_STATES.name));
         }
         if self.counters.refused_burst > 0 {
             self.log.info(&format!(
@@ -329,17 +327,16 @@ impl Node {
         }
     }
 
-    /// How much later than usual (the delivery's floor) a sample published `age_s` ago
-    /// arrives [s]; 0 without a source timestamp.
-    fn lateness_s(&self, age_s: Option<f64>) -> f64 {
-        age_s.map_or(0.0, |a| self.delivery.lateness_s(a, self.clock.now_secs()))
-    }
-
     /// Beyond this lateness a sample was queued while this process (or the network) stood
-    /// still, and newer ones of the same burst are on their way: the gap the laws can bridge,
-    /// `MAX_BRIDGED_PERIODS` periods.
+    /// still: the gap the laws can bridge, `MAX_BRIDGED_PERIODS` periods.
     fn late_after_s(&self) -> f64 {
         f64::from(MAX_BRIDGED_PERIODS) * self.config.period_s
+    }
+
+    /// Whether `msg` arrives so late that newer samples of the same burst are on their way.
+    fn is_late(&self, msg: &JointState) -> bool {
+        messages::joint_position(msg).is_ok()
+            && self.gate.lateness_s(msg.header.stamp.to_secs_f64(), self.clock.now_secs()) > self.late_after_s()
     }
 
     /// `n` queued samples were passed over for a newer one.
@@ -474,39 +471,6 @@ fn supersedes(newer: &JointState, kept: &JointState) -> bool {
     }
 }
 
-/// How long ago [s] the sample was published (wall clock minus its DDS source timestamp).
-fn publication_age_s(info: &ros2_client::MessageInfo) -> Option<f64> {
-    let source_ns = info.source_timestamp()?.to_nanos();
-    let now_ns = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).ok()?.as_nanos() as i64;
-    Some((now_ns - source_ns) as f64 * 1e-9)
-}
-
-/// The usual publication age of the samples (transport latency plus the two clocks' offset):
-/// the smallest seen, allowed to rise by `DRIFT_MAX` per second (the clocks drift apart).
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Delivery {
-    /// (floor [s], when it was last updated on the node's clock [s])
-    floor: Option<(f64, f64)>,
-}
-
-impl Delivery {
-    const DRIFT_MAX: f64 = 1e-3;
-
-    fn floor_at(&self, now_s: f64) -> Option<f64> {
-        self.floor.map(|(f, at)| f + (now_s - at).max(0.0) * Self::DRIFT_MAX)
-    }
-
-    /// How much older than usual a sample published `age_s` ago is (0 before any).
-    fn lateness_s(&self, age_s: f64, now_s: f64) -> f64 {
-        self.floor_at(now_s).map_or(0.0, |f| age_s - f)
-    }
-
-    fn accepted(&mut self, age_s: f64, now_s: f64) {
-        let floor = self.floor_at(now_s).map_or(age_s, |f| f.min(age_s));
-        self.floor = Some((floor, now_s));
-    }
-}
-
 /// A queued burst has ended when nothing newer came for this long (RustDDS hands over the
 /// samples of a backlog some microseconds apart; a sample a period later is a new one).
 const BURST_QUIET: Duration = Duration::from_micros(500);
@@ -562,26 +526,19 @@ pub async fn run(
                 // come, each command drove the present axis on the past's measurement (a 5 s
                 // stop: 32 saturated cycles). A late sample waits until the burst stops coming
                 // (nothing newer within BURST_QUIET), and the newest is answered.
-                // Late by its publication time (the DDS source timestamp, on the publisher's
-                // clock: a lockstep plant on its own clock that runs slower than real time is not
-                // late). A sample older than the measurement timeout is never answered.
                 let waited_since = Instant::now();
-                let timeout = Duration::from_secs_f64(node.config.measurement_timeout_s);
-                let late = |m: &SampleResult| m.as_ref().map_or(0.0, |(_, info)| node.lateness_s(publication_age_s(info)));
-                while late(&m) > node.late_after_s() && waited_since.elapsed() < timeout {
+                while m.as_ref().is_ok_and(|(msg, _)| node.is_late(msg))
+                    && waited_since.elapsed() < Duration::from_secs_f64(node.config.measurement_timeout_s)
+                {
                     std::thread::sleep(BURST_QUIET);
-                    if !take_queued(&mut m) && late(&m) <= timeout.as_secs_f64() {
+                    if !take_queued(&mut m) {
                         break;
                     }
                 }
-                let too_old = late(&m) > timeout.as_secs_f64();
                 let received = if skipped > 0 { Instant::now() } else { received };
-                node.skipped(skipped + u64::from(too_old));
-                if too_old {
-                    continue;
-                }
+                node.skipped(skipped);
                 match m {
-                    Ok((msg, info)) => node.on_sample(msg, publication_age_s(&info), received),
+                    Ok((msg, _)) => node.on_sample(msg, received),
                     Err(e) => node.refuse_sample(&format!("cannot decode: {e}")),
                 }
             }
