@@ -395,11 +395,11 @@ impl ControlLaw for PolePlacement {
                 + d.gamma_y0 * self.y_prev_mm
                 + d.gamma_y1 * y_mm;
             let held_d = self.eso_estimate[2];
-            self.eso_estimate = match (self.eso_gap, d.eso_over_gap.get((self.eso_gap.0 as usize).wrapping_sub(2))) {
-                ((n, u_before_v), Some(Some(over_gap))) if n >= 2 => {
-                    over_gap.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, u_before_v, y_mm)
-                }
-                _ => d.eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v, y_mm),
+            let (n, u_before_v) = self.eso_gap;
+            let over_gap = n.checked_sub(2).and_then(|i| d.eso_over_gap.get(i as usize).copied().flatten());
+            self.eso_estimate = match over_gap {
+                Some(eso) => eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, u_before_v, y_mm),
+                None => d.eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v, y_mm),
             };
             self.eso_gap = (1, 0.0);
             // Holding still within the dead band: the disturbance estimate stops, or the axis held
