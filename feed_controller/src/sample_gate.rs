@@ -158,13 +158,18 @@ pub struct SampleGate {
     last_time_s: f64,
     /// Consistent refused samples: the newest, how many, the first one's receipt time.
     run: Option<(Seen, u32, f64)>,
-    /// The floor of `received − stamp` over accepted samples [s].
+    /// The floor of `received − stamp` over accepted samples [s]: a stamp ahead of it is refused.
     latency_floor_s: f64,
+    /// The usual `received − stamp` [s]: the floor, or higher after
+    /// [`SampleGate::rebase_usual_latency`]. Lateness is judged against it, never a refusal: a
+    /// sample fresher than the usual is welcome (after a stall the first answered sample may
+    /// still have been a stale one of the backlog).
+    usual_latency_s: f64,
 }
 
 impl SampleGate {
     pub fn new(limits: SampleLimits) -> SampleGate {
-        SampleGate { limits, last: None, offset_s: 0.0, last_time_s: f64::NAN, run: None, latency_floor_s: f64::NAN }
+        SampleGate { limits, last: None, offset_s: 0.0, last_time_s: f64::NAN, run: None, latency_floor_s: f64::NAN, usual_latency_s: f64::NAN }
     }
 
     pub fn limits(&self) -> &SampleLimits {
@@ -180,17 +185,19 @@ impl SampleGate {
     /// `received − stamp` above the floor [s] (0 before the first accepted sample).
     pub fn lateness_s(&self, stamp_s: f64, received_s: f64) -> f64 {
         match self.last {
-            Some(last) => (received_s - stamp_s) - (self.latency_floor_s + (received_s - last.received_s) * CLOCK_DRIFT_MAX),
+            Some(last) => (received_s - stamp_s) - (self.usual_latency_s + (received_s - last.received_s) * CLOCK_DRIFT_MAX),
             None => 0.0,
         }
     }
 
-    /// The last accepted sample's `received − stamp` becomes the floor: it came late and no
-    /// fresher one followed, so the source's latency (or its clock's offset) has grown: a
+    /// The last accepted sample's `received − stamp` becomes the usual latency: it came late
+    /// and no fresher one followed, so the source's latency (or its clock's offset) has grown: a
     /// lockstep plant on its own clock that ran slower than real time, a longer network path.
-    pub fn rebase_latency_floor(&mut self) {
+    /// The floor stays: a fresher sample that follows after all is accepted, not "ahead" (a
+    /// fresh-clone CI run refused 79 samples after a 2 s stall when the floor moved with it).
+    pub fn rebase_usual_latency(&mut self) {
         if let Some(last) = self.last {
-            self.latency_floor_s = last.received_s - last.stamp_s;
+            self.usual_latency_s = last.received_s - last.stamp_s;
         }
     }
 
@@ -268,10 +275,11 @@ impl SampleGate {
 
     fn accept(&mut self, seen: Seen, interval_s: f64, resynced: bool) -> Verdict {
         let latency = seen.received_s - seen.stamp_s;
-        self.latency_floor_s = match self.last {
-            Some(last) if !resynced => latency.min(self.latency_floor_s + (seen.received_s - last.received_s) * CLOCK_DRIFT_MAX),
+        let drifted = |floor: f64| match self.last {
+            Some(last) if !resynced => latency.min(floor + (seen.received_s - last.received_s) * CLOCK_DRIFT_MAX),
             _ => latency,
         };
+        (self.latency_floor_s, self.usual_latency_s) = (drifted(self.latency_floor_s), drifted(self.usual_latency_s));
         self.last = Some(seen);
         let time_s = seen.stamp_s + self.offset_s;
         self.last_time_s = time_s;
@@ -388,6 +396,25 @@ mod tests {
         }
     }
 
+
+    #[test]
+    fn a_stale_sample_taken_for_the_newest_does_not_make_fresh_ones_ahead() {
+        let mut g = running(100);
+        // Stopped 2 s; the node took a sample of the backlog, 0.65 s old, for the newest (the
+        // burst paused) and rebased the usual latency on it. The fresh samples that follow are
+        // accepted at once, and are not late.
+        let stale = 1.45;
+        assert!(matches!(g.check(stale, 2.1, y(stale)), Verdict::Accepted { .. }));
+        assert!(g.lateness_s(stale, 2.1) > 0.6);
+        g.rebase_usual_latency();
+        assert!(g.lateness_s(stale, 2.1).abs() < 1e-9);
+        for k in 0..20 {
+            let t = 2.1 + k as f64 * DT;
+            let v = g.check(t, t, y(stale)); // the axis stood while the controller was stopped
+            assert!(matches!(v, Verdict::Accepted { resynced: false, .. }), "fresh sample {k}: {v:?}");
+            assert!(g.lateness_s(t, t) <= 1e-9, "fresh sample {k} judged late");
+        }
+    }
     #[test]
     fn a_burst_of_consistent_refused_samples_does_not_resync() {
         let mut g = running(100);

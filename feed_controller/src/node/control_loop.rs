@@ -188,7 +188,7 @@ impl Node {
         };
         if late {
             // The freshest there is (the loop waited for a newer one): the usual latency now.
-            self.gate.rebase_latency_floor();
+            self.gate.rebase_usual_latency();
             self.log.debug(&format!("{} sample came late and none newer followed: its latency is the usual one now", JOINT_STATES.name));
         }
         if self.counters.refused_burst > 0 {
