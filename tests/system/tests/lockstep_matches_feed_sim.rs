@@ -1,9 +1,15 @@
 //! feed_plant_sim (lockstep) + feed_controller over DDS reproduce feed_sim's library run of the same
 //! setup bit for bit: every cycle's measured position, command and reference have the same f64 bits
 //! (the same code in the same order, and CDR carries an f64 exactly).
-//! Twice: as started by default (domain 10), and in the one-CPU setup of the README (both nodes
-//! `cpu_affinity:=0`, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, best-effort loop inputs), watched by
-//! a peer on the default range (domain 15).
+//! Twice: as the launch file starts a lockstep pair (domain 10), and in the one-CPU setup of the
+//! README (both nodes `cpu_affinity:=0`, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, best-effort loop
+//! inputs), watched by a peer on the default range (domain 15).
+//!
+//! Both on simulated time (`use_sim_time:=true`, the plant's /clock), as the launch file runs
+//! lockstep: on the wall clock a moment of 0.1 s in which a loaded host did not run the plant is a
+//! measurement timeout (0 V, the laws restart), right for a real axis and what made a fresh-clone
+//! CI run's exact comparison fail (a SIGSTOP of 0.3 s reproduces it). On sim time, time passes
+//! only when the plant steps.
 
 use feed_msgs::msg::ControllerState;
 use feed_system_tests::peer::Peer;
@@ -16,12 +22,12 @@ const DURATION_S: f64 = 2.0;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn lockstep_matches_feed_sim() {
-    check(10, "lockstep_matches_feed_sim", &[], &[]).await;
+    check(10, "lockstep_matches_feed_sim", &[("use_sim_time", "true")], &[]).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn lockstep_on_one_cpu_matches_feed_sim() {
-    check(15, "lockstep_on_one_cpu_matches_feed_sim", &[("cpu_affinity", "0")], &[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).await;
+    check(15, "lockstep_on_one_cpu_matches_feed_sim", &[("cpu_affinity", "0"), ("use_sim_time", "true")], &[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).await;
 }
 
 /// A node's own overrides, then those of the setup.
