@@ -20,7 +20,7 @@ const WATCHDOG: Duration = Duration::from_millis(100);
 const PERIOD: Duration = Duration::from_millis(1);
 
 /// What one stretch of real-time running saw.
-#[derive(Debug, Default)]
+#[derive(Default)]
 struct Stretch {
     cycles: u64,
     /// Cycles whose latest command answered a sample of the last 20 ms.
@@ -42,6 +42,24 @@ struct Stretch {
 
 /// The controller's `measurement_timeout_s` plus a round trip's margin.
 const STALE: Duration = Duration::from_millis(150);
+
+/// The figures, not every error (a failure's message stays readable).
+impl std::fmt::Debug for Stretch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} cycles, {} answered, {} saturated ({} in the first 200), peak error {:.3} mm, median {:.3} mm, {} states, {} stale answers",
+            self.cycles,
+            self.answered,
+            self.saturated,
+            self.saturated_at_first,
+            self.peak_error_m * 1e3,
+            self.median_error_m() * 1e3,
+            self.states,
+            self.stale_answers
+        )
+    }
+}
 
 impl Stretch {
     fn median_error_m(&self) -> f64 {

@@ -333,10 +333,21 @@ impl Node {
         f64::from(MAX_BRIDGED_PERIODS) * self.config.period_s
     }
 
-    /// Whether `msg` arrives so late that newer samples of the same burst are on their way.
-    fn is_late(&self, msg: &JointState) -> bool {
-        messages::joint_position(msg).is_ok()
-            && self.gate.lateness_s(msg.header.stamp.to_secs_f64(), self.clock.now_secs()) > self.late_after_s()
+    /// When `msg` arrives so late that newer samples of the same burst may be on their way: how
+    /// long nothing newer must come before it is taken for the newest. A sample late by L from a
+    /// source that ran on stands for L/T newer ones, and RustDDS hands a backlog over with pauses
+    /// of milliseconds (after a 2 s stop a fresh-clone CI run took a sample 0.65 s old for the
+    /// newest after a 0.5 ms pause); a lockstep source sends nothing newer until answered, so
+    /// the wait is what its falling behind costs: a twentieth of the lateness, at least
+    /// [`BURST_QUIET`], at most half the measurement timeout.
+    fn burst_quiet(&self, msg: &JointState) -> Option<Duration> {
+        if messages::joint_position(msg).is_err() {
+            return None;
+        }
+        let lateness_s = self.gate.lateness_s(msg.header.stamp.to_secs_f64(), self.clock.now_secs());
+        let longest_s = (0.5 * self.config.measurement_timeout_s).max(BURST_QUIET.as_secs_f64());
+        (lateness_s > self.late_after_s())
+            .then(|| Duration::from_secs_f64((lateness_s / 20.0).clamp(BURST_QUIET.as_secs_f64(), longest_s)))
     }
 
     /// `n` queued samples were passed over for a newer one.
@@ -471,9 +482,11 @@ fn supersedes(newer: &JointState, kept: &JointState) -> bool {
     }
 }
 
-/// A queued burst has ended when nothing newer came for this long (RustDDS hands over the
-/// samples of a backlog some microseconds apart; a sample a period later is a new one).
+/// A queued burst has ended when nothing newer came for at least this long (RustDDS hands over
+/// most samples of a backlog some microseconds apart); longer the later the sample is.
 const BURST_QUIET: Duration = Duration::from_micros(500);
+/// How often a late sample's wait looks for newer ones.
+const BURST_POLL: Duration = Duration::from_micros(200);
 
 type SampleResult = Result<(JointState, ros2_client::MessageInfo), ros2_client::ReadError>;
 
@@ -525,14 +538,17 @@ pub async fn run(
                 // that time come out of its socket one by one, seconds old: answered as they
                 // come, each command drove the present axis on the past's measurement (a 5 s
                 // stop: 32 saturated cycles). A late sample waits until the burst stops coming
-                // (nothing newer within BURST_QUIET), and the newest is answered.
-                let waited_since = Instant::now();
-                while m.as_ref().is_ok_and(|(msg, _)| node.is_late(msg))
-                    && waited_since.elapsed() < Duration::from_secs_f64(node.config.measurement_timeout_s)
-                {
-                    std::thread::sleep(BURST_QUIET);
-                    if !take_queued(&mut m) {
+                // (nothing newer for a while, `burst_quiet`), and the newest is answered.
+                let (waited_since, mut newest_since) = (Instant::now(), Instant::now());
+                while let Some(quiet) = m.as_ref().ok().and_then(|(msg, _)| node.burst_quiet(msg)) {
+                    if newest_since.elapsed() >= quiet
+                        || waited_since.elapsed() >= Duration::from_secs_f64(node.config.measurement_timeout_s)
+                    {
                         break;
+                    }
+                    std::thread::sleep(BURST_POLL);
+                    if take_queued(&mut m) {
+                        newest_since = Instant::now();
                     }
                 }
                 let received = if skipped > 0 { Instant::now() } else { received };
