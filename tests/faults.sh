@@ -178,8 +178,13 @@ EOF
 
 echo "| case | peak tracking error, last ${window_s} s | peak tracking error, whole run | peak command | saturated | plant missed cycles | packets dropped | packets reordered |"
 echo "|---|---|---|---|---|---|---|---|"
+# The link-down case runs 8 s at least, so its last-2-s window starts after the loop is back
+# (in 5 s the link came up at 3.25 s, and the window, from 3 s, measured the outage again).
+run_seconds=$seconds
 for c in $cases; do
     loss=0
+    seconds=$run_seconds
+    if [ "$c" = linkdown ] && [ "${seconds%.*}" -lt 8 ]; then seconds=8; fi
     rm -f "$work/relay.json"
     case "$c" in
         base) relay_up; run_loop "$c"; label="relay, no fault" ;;
