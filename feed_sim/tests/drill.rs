@@ -56,6 +56,32 @@ fn blind_hole_holds_depth_against_the_thrust_at_every_friction_level() {
     }
 }
 
+/// Where the axis comes to rest at the bottom depends on where the goal falls in the plant's
+/// noise sequence: with a 20 µm hold band, 2 goals of these 150 overshot by up to 0.066 mm at
+/// friction ×1. ×2 is left out: its feed stick-slips, and the overshoot target is not met there
+/// (README, issue 12).
+#[test]
+fn the_blind_hole_holds_depth_wherever_the_goal_arrives() {
+    for level in [0.5, 1.0] {
+        let mut worst = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..150 {
+            let after_s = f64::from(i) * 0.0373;
+            let mut setup = setup(level, 0.05, BLIND);
+            setup.cycle_after_s = after_s;
+            let c = feed_sim::run(&setup, |_| {}).unwrap().summary.cycle.expect("a cycle summary");
+            assert!(c.success, "×{level}, goal after {after_s} s: {}", c.message);
+            assert!(c.max_overshoot <= 0.05e-3 && c.depth_error.abs() <= 0.05e-3, "×{level}, goal after {after_s} s: {c:?}");
+            worst = (worst.0.max(c.max_overshoot), worst.1.max(c.depth_error.abs()), worst.2.max(c.feed_rate_ripple));
+        }
+        println!(
+            "blind hole, friction ×{level}, 150 arrival instants: overshoot ≤ {:.4} mm, |depth error| ≤ {:.4} mm, ripple ≤ {:.2} mm/s",
+            worst.0 * 1e3,
+            worst.1 * 1e3,
+            worst.2 * 1e3
+        );
+    }
+}
+
 #[test]
 fn through_hole_breakthrough_lunges_less_than_a_tenth_of_a_millimetre() {
     // 10 mm plate, the tip 2 mm past its far side (more than the 1.5 mm point).
