@@ -22,6 +22,7 @@
 //! assert!(plant.state().position_m > 0.0);
 //! ```
 
+pub mod command_timing;
 mod config;
 pub mod discretize;
 pub mod friction;

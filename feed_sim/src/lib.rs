@@ -44,7 +44,13 @@ pub struct ClosedLoop {
     period_ns: i64,
     step: u64,
     next_change: usize,
+    /// The last commands sent, by step modulo their count: what a replayed period applies.
+    sent_v: [f64; SENT_KEPT],
 }
+
+/// Commands kept for a replayed period that applies an earlier answer (`--delay-trace`); an
+/// older one counts as none (0 V), as the drive's watchdog would have it by then.
+const SENT_KEPT: usize = 64;
 
 impl ClosedLoop {
     pub fn new(setup: &SimSetup) -> Result<ClosedLoop, SetupError> {
@@ -58,7 +64,10 @@ impl ClosedLoop {
                 .set_profile(&setup.reference)
                 .map_err(|e| SetupError::Reference(e.to_string()))?;
         }
-        let plant = Plant::new(&plant_config).map_err(|e| SetupError::Config { node: PLANT_NODE, reason: e.to_string() })?;
+        let mut plant = Plant::new(&plant_config).map_err(|e| SetupError::Config { node: PLANT_NODE, reason: e.to_string() })?;
+        for _ in 0..setup.rest_periods {
+            plant.step(0.0);
+        }
         Ok(ClosedLoop {
             supervisor,
             plant,
@@ -66,6 +75,7 @@ impl ClosedLoop {
             period_ns: period_ns(plant_config.rate_hz),
             step: 0,
             next_change: 0,
+            sent_v: [0.0; SENT_KEPT],
         })
     }
 
@@ -117,7 +127,19 @@ impl ClosedLoop {
         self.apply_due_changes(time_s);
         let measured_m = self.plant.measured_position_m();
         let output = self.supervisor.update(time_s, self.period_ns as f64 * 1e-9, measured_m);
-        let plant_after = self.plant.step(output.command_v);
+        let k = self.step as usize;
+        self.sent_v[k % SENT_KEPT] = output.command_v;
+        let replayed = self.setup.command_timing.as_ref().and_then(|t| t.get(k)).copied();
+        let plant_after = match replayed {
+            // A DDS run's period: the answer it applied (this sample's or an earlier one), from
+            // when it arrived.
+            Some(p) => {
+                let lag = usize::try_from(p.lag).ok().filter(|&lag| lag <= k && lag < SENT_KEPT);
+                let applied_v = lag.map_or(0.0, |lag| self.sent_v[(k - lag) % SENT_KEPT]);
+                self.plant.step_with_delay(applied_v, p.delay_s)
+            }
+            None => self.plant.step(output.command_v),
+        };
         self.step += 1;
         let cycle_phase = self.supervisor.cycle().map(|c| c.phase());
         StepRecord { stamp_ns, measured_m, output, plant_after, cycle_phase }

@@ -3,6 +3,7 @@
 //! duration and any scheduled parameter changes; or a drill cycle (the goal YAML `ros2 action
 //! send_goal` takes), which then replaces the reference and ends the run when it ends.
 
+use feed_plant_sim::command_timing::{AppliedCommand, CommandTiming};
 use std::path::PathBuf;
 
 use feed_controller::drill::DrillGoal;
@@ -34,6 +35,8 @@ pub enum SetupError {
     Duration(f64),
     #[error("invalid {node} configuration: {reason}")]
     Config { node: &'static str, reason: String },
+    #[error("--delay-trace {path}: {reason}")]
+    DelayTrace { path: String, reason: String },
 }
 
 /// A parameter change `at_s` seconds into the run (`--at 10:feed_controller.controller=mrac`),
@@ -59,6 +62,13 @@ pub struct SimSetup {
     /// the measured position until then).
     pub cycle: Option<DrillGoal>,
     pub cycle_after_s: f64,
+    /// `--delay-trace`: each period's applied command and delay as a real-time DDS run recorded
+    /// them, replayed instead of `command_delay_s` from the sample its first command answered;
+    /// beyond its end the plant applies each command as configured.
+    pub command_timing: Option<Vec<AppliedCommand>>,
+    /// With a trace: the periods its plant stood at 0 V before that sample, which this run's
+    /// plant steps through before the loop closes.
+    pub rest_periods: usize,
 }
 
 /// With `--cycle` and no `--duration`: the most simulated time a cycle may take [s].
@@ -76,6 +86,8 @@ pub struct SimArgs {
     pub cycle_yaml: Option<String>,
     /// `--cycle-after`: the goal arrives after the sample of this time [s] (default 0: the first).
     pub cycle_after_s: Option<f64>,
+    /// `--delay-trace`: a feed_plant_sim `delay_trace_file` to replay.
+    pub delay_trace: Option<PathBuf>,
 }
 
 /// The fields of a `feed_msgs/action/DrillCycle` goal as `ros2 action send_goal` takes them;
@@ -223,8 +235,36 @@ impl SimSetup {
         if !(cycle_after_s.is_finite() && cycle_after_s >= 0.0) {
             return Err(SetupError::Cycle(format!("--cycle-after {cycle_after_s}: a time >= 0 s")));
         }
-        Ok(SimSetup { controller_params, plant_params, reference, duration_s: duration_s + cycle_after_s, changes, cycle, cycle_after_s })
+        let replay = args.delay_trace.as_deref().map(|path| read_command_timing(path, &plant_params)).transpose()?;
+        let rest_periods = replay.as_ref().map_or(0, |t| t.from_first_answer().0);
+        let command_timing = replay.as_ref().map(|t| t.from_first_answer().1.to_vec());
+        Ok(SimSetup {
+            controller_params,
+            plant_params,
+            reference,
+            duration_s: duration_s + cycle_after_s,
+            changes,
+            cycle,
+            cycle_after_s,
+            command_timing,
+            rest_periods,
+        })
     }
+}
+
+/// A `delay_trace_file`, checked: recorded at this run's rate, every delay within a period.
+fn read_command_timing(path: &std::path::Path, plant: &ParamSet) -> Result<CommandTiming, SetupError> {
+    let err = |reason: String| SetupError::DelayTrace { path: path.display().to_string(), reason };
+    let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+    let trace: CommandTiming = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+    let period_s = 1.0 / plant.f64("rate_hz");
+    if !((trace.period_s - period_s).abs() <= 1e-9 * period_s.max(1.0)) {
+        return Err(err(format!("recorded with a period of {} s, this run's is {period_s} s (rate_hz)", trace.period_s)));
+    }
+    if let Some((k, p)) = trace.periods.iter().enumerate().find(|(_, p)| !(p.delay_s >= 0.0 && p.delay_s < period_s)) {
+        return Err(err(format!("period {k}: delay {} s is not within [0, {period_s}) s", p.delay_s)));
+    }
+    Ok(trace)
 }
 
 fn check_configs(controller: &ParamSet, plant: &ParamSet) -> Result<(), SetupError> {

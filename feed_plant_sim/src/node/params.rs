@@ -26,6 +26,8 @@ pub struct Settings {
     pub thread_priority: i64,
     /// "" = none.
     pub stats_file: String,
+    /// realtime: each period's applied command and delay, as JSON ("" = none).
+    pub delay_trace_file: String,
 }
 
 impl Settings {
@@ -37,6 +39,7 @@ impl Settings {
             spin_s: p.f64("spin_s"),
             thread_priority: p.i64(feed_params::scheduling::THREAD_PRIORITY.name),
             stats_file: p.str("stats_file").to_string(),
+            delay_trace_file: p.str("delay_trace_file").to_string(),
         }
     }
 

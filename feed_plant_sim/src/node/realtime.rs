@@ -28,6 +28,7 @@ use super::authority::{Admitted, CommandAuthority, Refusal, Refusals};
 use super::slot::{Command, CommandSlot, Outbox, Sample, SampleRing};
 use super::stats::{Histogram, RunStats, Summary};
 use super::{config_of, joint_state, log_refusal, warn_second_publisher, Endpoints, Settings};
+use crate::command_timing::{AppliedCommand, CommandTiming};
 use crate::{Plant, PlantConfig, ANSWER_WAIT_FRACTION};
 use feed_msgs::sensor_msgs::JointState;
 use feed_msgs::topics::{COMMAND, JOINT_STATES};
@@ -148,6 +149,9 @@ pub struct LoopCore {
     timed_out: bool,
     /// The command applied in the last cycle (held through a catch-up).
     held_v: f64,
+    /// Each period's applied command and its delay, when asked for (`delay_trace_file`): room
+    /// for the whole run is made at the start, so recording allocates nothing.
+    timing: Vec<AppliedCommand>,
 }
 
 impl LoopCore {
@@ -167,7 +171,18 @@ impl LoopCore {
             flowing: false,
             timed_out: false,
             held_v: 0.0,
+            timing: Vec::new(),
         }
+    }
+
+    /// Records the first `periods` periods' applied commands ([`LoopCore::take_timing`]).
+    pub fn record_timing(&mut self, periods: usize) {
+        self.timing = Vec::with_capacity(periods);
+    }
+
+    /// What was recorded, in order.
+    pub fn take_timing(&mut self) -> Vec<AppliedCommand> {
+        std::mem::take(&mut self.timing)
     }
 
     pub fn plant(&self) -> &Plant {
@@ -216,7 +231,7 @@ impl LoopCore {
             self.stats.timeouts += 1;
             events(LoopEvent::TimedOut { silent_s: silent_ns as f64 * 1e-9 });
         }
-        let (u, delay_s) = match command {
+        let (u, delay_s, lag) = match command {
             // A new command acts from its arrival, the previous one holding until then: the answer
             // to this sample, and as well a late answer to an earlier one that came in after this
             // sample was taken (with jitter, the answer to sample k may arrive after sample k+1:
@@ -224,10 +239,14 @@ impl LoopCore {
             // this sample, a held one and the timeout's 0 V act from the sample on.
             Some(c) if !self.timed_out => {
                 let delay_ns = if fresh { (c.received_ns - self.sampled_ns).max(0) } else { 0 };
-                (c.voltage_v, delay_ns as f64 * 1e-9)
+                let lag = (self.last_stamp_ns - c.stamp_ns) / self.period_ns.max(1);
+                (c.voltage_v, delay_ns as f64 * 1e-9, i32::try_from(lag.max(0)).unwrap_or(i32::MAX))
             }
-            _ => (0.0, 0.0),
+            _ => (0.0, 0.0, -1),
         };
+        if self.timing.len() < self.timing.capacity() {
+            self.timing.push(AppliedCommand { lag, delay_s });
+        }
         self.held_v = u;
         self.stats.plant_time_s = self.plant.step_with_delay(u, delay_s).time_s;
         self.stats.cycles += 1;
@@ -318,7 +337,7 @@ impl LoopThread {
         if self.clock.use_sim_time() { self.clock.now().to_nanos() } else { stamp_ns }
     }
 
-    fn run(mut self) -> LoopStats {
+    fn run(mut self) -> (LoopStats, Vec<AppliedCommand>) {
         // Linux lets a sleeping thread wake up to 50 µs late by default (timer slack), half the
         // jitter budget of a 1 kHz loop: ask for the tightest wake-ups for this thread.
         // SAFETY: PR_SET_TIMERSLACK takes one integer argument and affects only the calling thread.
@@ -388,7 +407,7 @@ impl LoopThread {
         }
         let mut stats = self.core.stats;
         stats.jitter = self.core.jitter.summary();
-        stats
+        (stats, self.core.take_timing())
     }
 }
 
@@ -538,8 +557,14 @@ pub async fn run(
             .spawn(move || publish_samples(shared, joint_states, events))
             .map_err(|e| format!("cannot start the publishing thread: {e}"))?
     };
+    let mut core = LoopCore::new(plant, period_ns, monotonic_ns());
+    if !settings.delay_trace_file.is_empty() {
+        // The run's periods, or ten minutes of them for a run until stopped.
+        let periods = settings.steps(period_ns).unwrap_or((600.0 * rate_hz) as u64);
+        core.record_timing(usize::try_from(periods).unwrap_or(usize::MAX).min(100_000_000));
+    }
     let lp = LoopThread {
-        core: LoopCore::new(plant, period_ns, monotonic_ns()),
+        core,
         publisher_thread: publisher.thread().clone(),
         clock: shell.clock(),
         shared: Arc::clone(&shared),
@@ -569,7 +594,7 @@ pub async fn run(
     let started = std::time::Instant::now();
     let mut updates = shell.param_updates();
     let mut stopping = false;
-    let loop_stats = loop {
+    let (loop_stats, timing) = loop {
         tokio::select! {
             r = &mut done => match r {
                 Ok(out) => break out,
@@ -624,5 +649,15 @@ pub async fn run(
     publisher.thread().unpark();
     let _ = publisher.join();
     receiver.abort();
+    if !settings.delay_trace_file.is_empty() {
+        let trace = CommandTiming { period_s: period_ns as f64 * 1e-9, periods: timing };
+        let written = serde_json::to_string(&trace).map_err(|e| e.to_string()).and_then(|json| {
+            std::fs::write(&settings.delay_trace_file, json + "\n").map_err(|e| e.to_string())
+        });
+        match written {
+            Ok(()) => log.info(&format!("{} periods' command timing written to '{}'", trace.periods.len(), settings.delay_trace_file)),
+            Err(e) => log.error(&format!("cannot write delay_trace_file '{}': {e}", settings.delay_trace_file)),
+        }
+    }
     Ok(run_stats(rate_hz, &loop_stats, &shared, wall_s))
 }

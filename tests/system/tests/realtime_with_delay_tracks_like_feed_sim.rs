@@ -45,6 +45,8 @@ fn args(extra_params_file: Option<&PathBuf>, overrides: &[(&str, &str)]) -> Vec<
 
 struct Outcome {
     dds_rms_m: f64,
+    /// feed_sim replaying the run's own command timing (`--delay-trace`).
+    replay_rms_m: f64,
     /// feed_sim with command_delay_s = the median latency, and = its p99.
     sim_rms_m: f64,
     sim_rms_p99_m: f64,
@@ -53,19 +55,28 @@ struct Outcome {
     disturbed: Option<String>,
 }
 
-/// RMS of r − y over the last WINDOW_S of feed_sim's run with `command_delay_s` [m].
-fn sim_rms(controller_params: Option<&PathBuf>, command_delay_s: f64) -> f64 {
+/// RMS of r − y over the last WINDOW_S of feed_sim's run with `command_delay_s` [m], or
+/// replaying a run's `delay_trace`: from the sample its first command answered, for as long as
+/// it goes, so that the window covers the DDS run's last periods.
+fn sim_rms(controller_params: Option<&PathBuf>, command_delay_s: f64, delay_trace: Option<&PathBuf>) -> f64 {
+    let duration_s = delay_trace.map_or(DURATION_S, |path| {
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let trace: feed_plant_sim::command_timing::CommandTiming = serde_json::from_str(&text).unwrap();
+        trace.from_first_answer().1.len() as f64 * trace.period_s
+    });
+    assert!(duration_s > WINDOW_S, "the replayed run is {duration_s} s long");
     let sim_args = feed_sim::SimArgs {
         params_files: controller_params.into_iter().cloned().collect(),
         sets: vec![format!("feed_plant_sim.command_delay_s={command_delay_s}")],
         reference_yaml: Some(rig::PAPER_SINE_YAML.to_string()),
-        duration_s: Some(DURATION_S),
+        duration_s: Some(duration_s),
+        delay_trace: delay_trace.cloned(),
         ..feed_sim::SimArgs::default()
     };
     let setup = feed_sim::SimSetup::from_args(&sim_args).unwrap_or_else(|e| panic!("feed_sim setup: {e}"));
     let (mut sq, mut n) = (0.0f64, 0usize);
     feed_sim::run(&setup, |r| {
-        if feed_sim::stamp_seconds(r.stamp_ns) >= DURATION_S - WINDOW_S {
+        if feed_sim::stamp_seconds(r.stamp_ns) >= duration_s - WINDOW_S - 1e-9 {
             sq += r.output.tracking_error_m * r.output.tracking_error_m;
             n += 1;
         }
@@ -87,12 +98,15 @@ async fn run(label: &str, controller_params: Option<PathBuf>) -> Outcome {
         .await
         .unwrap_or_else(|e| panic!("{label}: {e}\n{}", controller.log_tail(30)));
     let stats_path = dir.join("plant_stats.json");
+    let trace_path = dir.join("delay_trace.json");
     let (stats_arg, duration) = (stats_path.display().to_string(), DURATION_S.to_string());
+    let trace_arg = trace_path.display().to_string();
     let mut plant_overrides = vec![
         ("mode", "realtime"),
         ("rate_hz", "1000.0"),
         ("duration_s", duration.as_str()),
         ("stats_file", stats_arg.as_str()),
+        ("delay_trace_file", trace_arg.as_str()),
         ("spin_s", "0.0001"),
     ];
     plant_overrides.extend_from_slice(ONE_CPU);
@@ -125,9 +139,10 @@ async fn run(label: &str, controller_params: Option<PathBuf>) -> Outcome {
     // feed_sim's command_delay_s must stay below one period (1 ms here); a loop whose latency
     // reaches it was disturbed anyway (above: p99 beyond half a period), and is judged loosely.
     let below_period = |d: f64| d.min(0.9e-3);
-    let sim_rms_m = sim_rms(controller_params.as_ref(), below_period(latency.p50));
-    let sim_rms_p99_m = sim_rms(controller_params.as_ref(), below_period(latency.p99));
-    Outcome { dds_rms_m, sim_rms_m, sim_rms_p99_m, latency_p50_s: latency.p50, latency_p99_s: latency.p99, disturbed }
+    let sim_rms_m = sim_rms(controller_params.as_ref(), below_period(latency.p50), None);
+    let sim_rms_p99_m = sim_rms(controller_params.as_ref(), below_period(latency.p99), None);
+    let replay_rms_m = sim_rms(controller_params.as_ref(), 0.0, Some(&trace_path));
+    Outcome { dds_rms_m, replay_rms_m, sim_rms_m, sim_rms_p99_m, latency_p50_s: latency.p50, latency_p99_s: latency.p99, disturbed }
 }
 
 /// Within 10 % of feed_sim at the median latency. Where the loop's error is a few µm
@@ -138,22 +153,38 @@ async fn run(label: &str, controller_params: Option<PathBuf>) -> Outcome {
 /// between the two: still three orders of magnitude below the paper's 3.95 mm, and a delay the plant
 /// did not apply, or one applied twice, falls outside.
 ///
+/// Replaying the run's own command timing (`delay_trace_file`, `feed_sim --delay-trace`) does
+/// not bring precision.yaml closer (measured 0.80–1.19): its µm are chaotic. The loop is the same
+/// in both for the first samples (positions equal to the µm), then the encoder's 1 µm steps
+/// amplify differences of 0.1 µm (the node's reference is computed at epoch-based stamps, whose
+/// f64 seconds resolve 0.24 µs) into different trajectories with the same statistics. So at that
+/// level one run can only be compared within a band, never to 10 %.
+///
 /// A disturbed run is judged within a factor of two; for precision.yaml, whose extended-state
 /// observer bridges a missed plant period by prediction alone (issue 13: 60 missed periods of
 /// 6,000 took its RMS from 2 µm to 88 µm in one run), within `disturbed_ceiling_m` instead when
 /// that is larger: still far below the paper's design, which a broken loop is not.
 fn judge(label: &str, o: &Outcome, band: bool, disturbed_ceiling_m: f64) {
     let ratio = o.dds_rms_m / o.sim_rms_m;
+    let replay_ratio = o.dds_rms_m / o.replay_rms_m;
     eprintln!(
         "{label}: RMS r − y over the last {WINDOW_S} s: DDS {:.4} mm; feed_sim with command_delay_s = median latency {:.0} µs: {:.4} mm \
-         (ratio {ratio:.3}), = p99 {:.0} µs: {:.4} mm{}",
+         (ratio {ratio:.3}), = p99 {:.0} µs: {:.4} mm; replaying the run's command timing: {:.4} mm (ratio {:.3}){}",
         o.dds_rms_m * 1e3,
         o.latency_p50_s * 1e6,
         o.sim_rms_m * 1e3,
         o.latency_p99_s * 1e6,
         o.sim_rms_p99_m * 1e3,
+        o.replay_rms_m * 1e3,
+        replay_ratio,
         o.disturbed.as_ref().map_or(String::new(), |d| format!("; DISTURBED run ({d}): judged within a factor of two only")),
     );
+    if !band {
+        // The paper's design is not chaotic at its mm of error: replaying the run's own command
+        // timing (late answers and missed periods included) reproduces its RMS, disturbed or not
+        // (measured: 1.0000–1.0005).
+        assert!((replay_ratio - 1.0).abs() <= 0.01, "{label}: DDS RMS {} m vs feed_sim replaying its timing {} m", o.dds_rms_m, o.replay_rms_m);
+    }
     if o.disturbed.is_some() {
         assert!(
             ratio >= 0.5 && (ratio <= 2.0 || o.dds_rms_m <= disturbed_ceiling_m),
