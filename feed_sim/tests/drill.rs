@@ -56,8 +56,9 @@ fn blind_hole_holds_depth_against_the_thrust_at_every_friction_level() {
     }
 }
 
-/// Where the axis comes to rest at the bottom depends on where the goal falls in the plant's
-/// noise sequence: with a 20 µm hold band, 2 goals of these 150 overshot by up to 0.066 mm at
+/// Where the axis comes to rest at the bottom is chaotic (stick-slip under the encoder's 1 µm
+/// steps): the same goal arriving at another instant, its times rounding differently, ends
+/// elsewhere. With a 20 µm hold band, 2 goals of these 150 overshot by up to 0.066 mm at
 /// friction ×1. ×2 is left out: its feed stick-slips, and the overshoot target is not met there
 /// (README, issue 12).
 #[test]

@@ -24,8 +24,8 @@
       # At the bottom of the hole the thrust is gone and the axis must hold still against static
       # friction: with precision.yaml's 3 µm band the disturbance estimate ramps to breakaway and
       # the axis hunts ±15–35 µm around the depth (overshoot 0.04 mm at friction ×1). Held within
-      # 30 µm, it stops where it stuck. Over 150 goal arrival instants (the stick-slip depends on
-      # where the goal falls in the plant's noise), friction ×1: overshoot at most 0.002 mm,
+      # 30 µm, it stops where it stuck. Over 150 goal arrival instants (stick-slip under the 1 µm
+      # quantisation is chaotic: the cycle's times round differently), friction ×1: overshoot at most 0.002 mm,
       # depth error at most 0.028 mm; a 20 µm band still let it slip past the depth (0.066 mm).
       hold_deadband_m: 3.0e-5
     friction_compensation:
