@@ -201,6 +201,16 @@ impl SampleGate {
         }
     }
 
+    /// A sample stamped `stamp_s`, received at `received_s`, came at its source's own pace
+    /// however late ([`BacklogPace`]): its `received − stamp` is the usual latency now, accepted
+    /// or not (a source whose clock stepped back; its samples then reach the resync without a
+    /// wait each).
+    pub fn rebase_usual_latency_on(&mut self, stamp_s: f64, received_s: f64) {
+        if self.last.is_some() {
+            self.usual_latency_s = received_s - stamp_s;
+        }
+    }
+
     /// Stamp [s] of the last accepted sample.
     pub fn last_stamp_s(&self) -> Option<f64> {
         self.last.map(|s| s.stamp_s)
@@ -284,6 +294,43 @@ impl SampleGate {
         let time_s = seen.stamp_s + self.offset_s;
         self.last_time_s = time_s;
         Verdict::Accepted { time_s, interval_s, resynced }
+    }
+}
+
+/// Whether late samples still come out of a backlog (the node stood still, the samples of that
+/// time queued) or at their source's own pace: the node waits for the newest of a backlog, but a
+/// source whose clock stepped back is "late" for good and its samples are as fresh as it gets.
+/// A backlog is handed over faster than it was taken, so its newest sample gets less late; the
+/// pace is judged over `span_s` of stamps, so a pause inside a backlog followed by one sample
+/// is not taken for it.
+#[derive(Clone, Copy, Debug)]
+pub struct BacklogPace {
+    span_s: f64,
+    /// Lateness and stamp of the sample the current span starts at, and of the newest [s].
+    from: (f64, f64),
+    newest_stamp_s: f64,
+}
+
+impl BacklogPace {
+    pub fn new(lateness_s: f64, stamp_s: f64, span_s: f64) -> BacklogPace {
+        BacklogPace { span_s, from: (lateness_s, stamp_s), newest_stamp_s: stamp_s }
+    }
+
+    /// A sample `lateness_s` late and stamped `stamp_s` is the newest now: `false` once the
+    /// samples come at the source's pace (they got fresher by less than half their stamps'
+    /// advance over the span).
+    pub fn still_backlog(&mut self, lateness_s: f64, stamp_s: f64) -> bool {
+        if stamp_s <= self.newest_stamp_s {
+            return true;
+        }
+        self.newest_stamp_s = stamp_s;
+        let (from_lateness_s, from_stamp_s) = self.from;
+        let advance_s = stamp_s - from_stamp_s;
+        if advance_s < self.span_s {
+            return true;
+        }
+        self.from = (lateness_s, stamp_s);
+        from_lateness_s - lateness_s >= 0.5 * advance_s
     }
 }
 
@@ -396,6 +443,30 @@ mod tests {
         }
     }
 
+
+    #[test]
+    fn a_backlog_is_drained_and_a_stepped_back_source_is_not_waited_for() {
+        let span = 5.0 * DT;
+        // A 2 s backlog handed over at 10 samples per 0.2 ms poll, then live samples.
+        let mut p = BacklogPace::new(2.0, 0.0, span);
+        let mut received = 2.0;
+        for k in 1..=1990 {
+            let stamp = k as f64 * DT;
+            if k % 10 == 0 {
+                received += 2e-4;
+            }
+            assert!(p.still_backlog(received - stamp, stamp), "backlog sample {k}");
+        }
+        // A pause of 3 ms inside it, then one sample: still a backlog.
+        assert!(p.still_backlog(received + 3e-3 - 1.991, 1.991));
+        // A source 0.2 s behind for good: at its pace, judged after the span.
+        let mut p = BacklogPace::new(0.2, 10.0, span);
+        let first_paced = (1..=10).find(|&k| !p.still_backlog(0.2, 10.0 + k as f64 * DT));
+        assert_eq!(first_paced, Some(5));
+        // Older samples (repairs) change nothing.
+        let mut p = BacklogPace::new(0.2, 10.0, span);
+        assert!(p.still_backlog(0.3, 9.0));
+    }
 
     #[test]
     fn a_stale_sample_taken_for_the_newest_does_not_make_fresh_ones_ahead() {

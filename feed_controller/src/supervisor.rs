@@ -562,6 +562,13 @@ impl Supervisor {
         }
     }
 
+    /// The measurement's continuity is lost (its source's clock stepped, the node resynchronised
+    /// on it): at the next cycle the laws restart from the measurement as after an interruption,
+    /// instead of taking the step for one period's motion.
+    pub fn restart_from_measurement(&mut self) {
+        self.interrupted();
+    }
+
     /// Back from a fault or an interruption, the laws restart from the plant and the command
     /// ramps in from 0 V.
     fn interrupted(&mut self) {

@@ -11,6 +11,7 @@
 
 mod node_support;
 
+use feed_msgs::builtin_interfaces::Time;
 use std::time::{Duration, Instant};
 
 use node_support::*;
@@ -79,12 +80,29 @@ struct RealtimePlant {
     command_stamp_ns: i64,
     /// Stamp of the first sample published after the controller was last stopped.
     stopped_at_ns: i64,
+    /// Added to every stamp from now on: a measurement source whose clock stepped.
+    stamp_offset_ns: i64,
 }
 
 impl RealtimePlant {
     fn new() -> RealtimePlant {
         let now = Instant::now();
-        RealtimePlant { plant: paper_plant(), start: now, k: 0, command_v: 0.0, command_at: now, command_stamp_ns: -1, stopped_at_ns: i64::MAX }
+        RealtimePlant {
+            plant: paper_plant(),
+            start: now,
+            k: 0,
+            command_v: 0.0,
+            command_at: now,
+            command_stamp_ns: -1,
+            stopped_at_ns: i64::MAX,
+            stamp_offset_ns: 0,
+        }
+    }
+
+    /// The source's clock steps by `step_ns` (negative: back): stamps from now on carry it; the
+    /// drive maps answers back to its own periods (it knows what it published).
+    fn step_clock(&mut self, step_ns: i64) {
+        self.stamp_offset_ns += step_ns;
     }
 
     /// Runs for `d` of wall time; `publish` false plays a plant that is stopped itself (its
@@ -103,7 +121,7 @@ impl RealtimePlant {
         while Instant::now() < end {
             // Commands that came in: the newest one applies (it answers the newest sample).
             while let Ok(Some((c, _))) = peer.command.take() {
-                let ns = c.header.stamp.to_nanos();
+                let ns = c.header.stamp.to_nanos() - self.stamp_offset_ns;
                 if ns > self.k as i64 * PERIOD.as_nanos() as i64 {
                     // Stamped with the controller's clock, answering no sample (its 0 V of a
                     // measurement timeout): applied, but it orders nothing.
@@ -140,7 +158,8 @@ impl RealtimePlant {
                     s.answered += u64::from(fresh && self.command_at.elapsed() <= WATCHDOG);
                     s.saturated += u64::from(u.abs() >= 9.999);
                     s.saturated_at_first += u64::from(u.abs() >= 9.999 && s.cycles <= 200);
-                    peer.publish_sample(stamp(self.k, period_ns), self.plant.measured_position_m());
+                    let stamp = Time::from_nanos(stamp(self.k, period_ns).to_nanos() + self.stamp_offset_ns);
+                    peer.publish_sample(stamp, self.plant.measured_position_m());
                 }
             }
             let next = self.start + PERIOD * (self.k as u32 + 1);
@@ -239,3 +258,25 @@ async fn the_loop_comes_back_after_the_plant_pauses() {
         assert_recovered(&format!("plant paused {stall} s"), &before, &after, &settled, &controller.log_text());
     }
 }
+
+/// A source whose clock steps back 0.2 s while it runs on in real time (issue 13: a backward
+/// step must not latch the controller). Its samples are refused until `plausibility.resync_samples`
+/// of them agree, then followed on the new clock. Each of them also arrives 0.2 s "late" against the
+/// usual latency, and the controller's wait for the rest of a backlog must not take it for one:
+/// samples that come at the source's own pace are as fresh as that source gets.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_loop_follows_a_source_clock_that_steps_back() {
+    const DOMAIN: u16 = 89;
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (controller, peer, mut plant, before) = start(DOMAIN).await;
+    plant.step_clock(-200_000_000);
+    let after = plant.run(&peer, Duration::from_millis(1000), true);
+    let settled = plant.run(&peer, Duration::from_millis(500), true);
+    let log = controller.log_text();
+    assert_recovered("source clock stepped back 0.2 s", &before, &after, &settled, &log);
+    // Ten refused samples, then every one answered: the resync takes tens of ms, not the
+    // measurement timeout's 0.1 s once per refused sample.
+    assert!(after.answered + 100 >= after.cycles, "only {} of {} cycles answered after the step\n{log}", after.answered, after.cycles);
+    assert!(log.contains("resynchronised on 10 consistent samples"), "{log}");
+}
+

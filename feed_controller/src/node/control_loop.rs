@@ -9,7 +9,7 @@ use super::params::{changes, tick_period};
 use crate::drill::{AbortReason, DrillResult, Outcome};
 use crate::messages::{self, CycleInfo};
 use crate::params::{initial_profile, ControllerConfig};
-use crate::sample_gate::{SampleGate, Verdict};
+use crate::sample_gate::{BacklogPace, SampleGate, Verdict};
 use crate::supervisor::{Fault, Supervisor, MAX_BRIDGED_PERIODS};
 use feed_msgs::builtin_interfaces::Time;
 use feed_msgs::msg::{DriveCommand, ReferenceProfile};
@@ -177,8 +177,9 @@ impl Node {
         let (time_s, period_s) = match self.gate.check(stamp.to_secs_f64(), received_s, position_m) {
             Verdict::Accepted { time_s, interval_s, resynced } => {
                 if resynced {
+                    self.supervisor.restart_from_measurement();
                     self.log.warn(&format!(
-                        "{} resynchronised on {} consistent samples the plausibility check had refused (a source clock that stepped, or an axis that really moved): continuing from stamp {}.{:09} s",
+                        "{} resynchronised on {} consistent samples the plausibility check had refused (a source clock that stepped, or an axis that really moved): continuing from stamp {}.{:09} s, the laws restarting from the measurement",
                         JOINT_STATES.name, self.config.sample_limits.resync_samples, stamp.sec, stamp.nanosec
                     ));
                 }
@@ -340,14 +341,24 @@ impl Node {
     /// newest after a 0.5 ms pause); a lockstep source sends nothing newer until answered, so
     /// the wait is what its falling behind costs: a twentieth of the lateness, at least
     /// [`BURST_QUIET`], at most half the measurement timeout.
-    fn burst_quiet(&self, msg: &JointState) -> Option<Duration> {
-        if messages::joint_position(msg).is_err() {
-            return None;
-        }
-        let lateness_s = self.gate.lateness_s(msg.header.stamp.to_secs_f64(), self.clock.now_secs());
+    fn burst_quiet(&self, lateness_s: f64) -> Duration {
         let longest_s = (0.5 * self.config.measurement_timeout_s).max(BURST_QUIET.as_secs_f64());
-        (lateness_s > self.late_after_s())
-            .then(|| Duration::from_secs_f64((lateness_s / 20.0).clamp(BURST_QUIET.as_secs_f64(), longest_s)))
+        Duration::from_secs_f64((lateness_s / 20.0).clamp(BURST_QUIET.as_secs_f64(), longest_s))
+    }
+
+    /// `msg`'s lateness [s] when it is late enough that newer samples of a backlog may follow
+    /// (more than the laws bridge), and its stamp [s].
+    fn late_sample(&self, msg: &JointState) -> Option<(f64, f64)> {
+        let stamp_s = msg.header.stamp.to_secs_f64();
+        let lateness_s = self.gate.lateness_s(stamp_s, self.clock.now_secs());
+        (messages::joint_position(msg).is_ok() && lateness_s > self.late_after_s()).then_some((lateness_s, stamp_s))
+    }
+
+    /// Late samples stamped up to `stamp_s` came at their source's pace: that lateness is the
+    /// usual one now, so the next ones are judged at once.
+    fn came_at_its_pace(&mut self, stamp_s: f64) {
+        self.gate.rebase_usual_latency_on(stamp_s, self.clock.now_secs());
+        self.log.debug(&format!("{} samples come late at their source's own pace: that latency is the usual one now", JOINT_STATES.name));
     }
 
     /// `n` queued samples were passed over for a newer one.
@@ -487,6 +498,9 @@ fn supersedes(newer: &JointState, kept: &JointState) -> bool {
 const BURST_QUIET: Duration = Duration::from_micros(500);
 /// How often a late sample's wait looks for newer ones.
 const BURST_POLL: Duration = Duration::from_micros(200);
+/// Over how many periods of stamps the wait judges whether late samples still come out of a
+/// backlog or at their source's pace ([`BacklogPace`]).
+const PACE_SPAN_PERIODS: f64 = 5.0;
 
 type SampleResult = Result<(JointState, ros2_client::MessageInfo), ros2_client::ReadError>;
 
@@ -540,15 +554,26 @@ pub async fn run(
                 // stop: 32 saturated cycles). A late sample waits until the burst stops coming
                 // (nothing newer for a while, `burst_quiet`), and the newest is answered.
                 let (waited_since, mut newest_since) = (Instant::now(), Instant::now());
-                while let Some(quiet) = m.as_ref().ok().and_then(|(msg, _)| node.burst_quiet(msg)) {
-                    if newest_since.elapsed() >= quiet
+                let mut late = m.as_ref().ok().and_then(|(msg, _)| node.late_sample(msg));
+                let mut pace = late.map(|(l, s)| BacklogPace::new(l, s, PACE_SPAN_PERIODS * node.config.period_s));
+                while let (Some((lateness_s, stamp_s)), Some(p)) = (late, pace.as_mut()) {
+                    if newest_since.elapsed() >= node.burst_quiet(lateness_s)
                         || waited_since.elapsed() >= Duration::from_secs_f64(node.config.measurement_timeout_s)
                     {
                         break;
                     }
                     std::thread::sleep(BURST_POLL);
-                    if take_queued(&mut m) {
-                        newest_since = Instant::now();
+                    if !take_queued(&mut m) {
+                        continue;
+                    }
+                    late = m.as_ref().ok().and_then(|(msg, _)| node.late_sample(msg));
+                    match late {
+                        Some((_, s)) if s <= stamp_s => {} // only older samples came (repairs)
+                        Some((l, s)) if !p.still_backlog(l, s) => {
+                            node.came_at_its_pace(s);
+                            break;
+                        }
+                        _ => newest_since = Instant::now(),
                     }
                 }
                 let received = if skipped > 0 { Instant::now() } else { received };
