@@ -23,6 +23,7 @@ import time
 
 import pytest
 import rclpy
+import yaml
 from action_msgs.msg import GoalStatus
 from action_msgs.srv import CancelGoal
 from rclpy.action import ActionClient, get_action_names_and_types
@@ -49,6 +50,11 @@ SHORT = dict(surface_position=0.005, depth=0.002, feed_rate=0.004, dwell_time=0.
 # and drill.yaml; the plant's workpiece (surface at 20 mm by default) 50 mm thick: blind holes.
 PARAMS_FILES = [PAPER] + [ROOT / "launch_scripts" / "params" / f for f in ("precision.yaml", "drill.yaml")]
 WORKPIECE = ("workpiece.thickness_m", "0.05")
+# The axis holds still wherever static friction stopped it within drill.yaml's hold band of a
+# still setpoint (the observer's disturbance estimate is held there): "at 0" means within it,
+# plus the encoder's 1 µm.
+HOLD_BAND_M = yaml.safe_load(PARAMS_FILES[-1].read_text())["/**/feed_controller"]["ros__parameters"]["observer"]["hold_deadband_m"]
+AT_HOME_M = HOLD_BAND_M + 1.5e-6
 
 
 def start(name, tmp, *params):
@@ -168,7 +174,7 @@ def at_home(cell):
     cell.plates = getattr(cell, "plates", 0) + 1
     cell.set(cell.plant_params, WORKPIECE[0], float(WORKPIECE[1]) + cell.plates * 1e-6)
     cell.setpoints.publish(Float64(data=0.0))
-    cell.spin_until(lambda: abs(cell.last_state.position) < 2e-5 and abs(cell.last_state.reference) < 1e-12,
+    cell.spin_until(lambda: abs(cell.last_state.position) < AT_HOME_M and abs(cell.last_state.reference) < 1e-12,
                     "the axis back at 0")
 
 
