@@ -161,7 +161,7 @@ pub struct SampleGate {
     /// The floor of `received − stamp` over accepted samples [s]: a stamp ahead of it is refused.
     latency_floor_s: f64,
     /// The usual `received − stamp` [s]: the floor, or higher after
-    /// [`SampleGate::rebase_usual_latency`]. Lateness is judged against it, never a refusal: a
+    /// [`SampleGate::rebase_usual_latency_on`]. Lateness is judged against it, never a refusal: a
     /// sample fresher than the usual is welcome (after a stall the first answered sample may
     /// still have been a stale one of the backlog).
     usual_latency_s: f64,
@@ -190,21 +190,14 @@ impl SampleGate {
         }
     }
 
-    /// The last accepted sample's `received − stamp` becomes the usual latency: it came late
-    /// and no fresher one followed, so the source's latency (or its clock's offset) has grown: a
-    /// lockstep plant on its own clock that ran slower than real time, a longer network path.
-    /// The floor stays: a fresher sample that follows after all is accepted, not "ahead" (a
-    /// fresh-clone CI run refused 79 samples after a 2 s stall when the floor moved with it).
-    pub fn rebase_usual_latency(&mut self) {
-        if let Some(last) = self.last {
-            self.usual_latency_s = last.received_s - last.stamp_s;
-        }
-    }
-
-    /// A sample stamped `stamp_s`, received at `received_s`, came at its source's own pace
-    /// however late ([`BacklogPace`]): its `received − stamp` is the usual latency now, accepted
-    /// or not (a source whose clock stepped back; its samples then reach the resync without a
-    /// wait each).
+    /// The `received − stamp` of a sample stamped `stamp_s`, received at `received_s`, becomes
+    /// the usual latency: it came late and no fresher one followed (the source's latency or its
+    /// clock's offset has grown: a lockstep plant on its own clock that ran slower than real time,
+    /// a longer network path), or it came at its source's own pace however late, accepted or not
+    /// ([`BacklogPace`]: a source whose clock stepped back, whose samples then reach the resync
+    /// without a wait each). The floor stays: a fresher sample that follows after all is accepted,
+    /// not "ahead" (a fresh-clone CI run refused 79 samples after a 2 s stall when the floor moved
+    /// with it).
     pub fn rebase_usual_latency_on(&mut self, stamp_s: f64, received_s: f64) {
         if self.last.is_some() {
             self.usual_latency_s = received_s - stamp_s;
@@ -306,8 +299,9 @@ impl SampleGate {
 #[derive(Clone, Copy, Debug)]
 pub struct BacklogPace {
     span_s: f64,
-    /// Lateness and stamp of the sample the current span starts at, and of the newest [s].
+    /// Lateness and stamp of the sample the current span starts at [s].
     from: (f64, f64),
+    /// Stamp of the newest sample seen [s].
     newest_stamp_s: f64,
 }
 
@@ -443,7 +437,6 @@ mod tests {
         }
     }
 
-
     #[test]
     fn a_backlog_is_drained_and_a_stepped_back_source_is_not_waited_for() {
         let span = 5.0 * DT;
@@ -477,7 +470,7 @@ mod tests {
         let stale = 1.45;
         assert!(matches!(g.check(stale, 2.1, y(stale)), Verdict::Accepted { .. }));
         assert!(g.lateness_s(stale, 2.1) > 0.6);
-        g.rebase_usual_latency();
+        g.rebase_usual_latency_on(stale, 2.1);
         assert!(g.lateness_s(stale, 2.1).abs() < 1e-9);
         for k in 0..20 {
             let t = 2.1 + k as f64 * DT;
@@ -486,6 +479,7 @@ mod tests {
             assert!(g.lateness_s(t, t) <= 1e-9, "fresh sample {k} judged late");
         }
     }
+
     #[test]
     fn a_burst_of_consistent_refused_samples_does_not_resync() {
         let mut g = running(100);

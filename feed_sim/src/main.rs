@@ -36,7 +36,7 @@ struct Cli {
     /// after which sample it accepted a goal, so feed_sim can rerun a DDS lockstep cycle exactly.
     #[arg(long, value_name = "SECONDS")]
     cycle_after: Option<f64>,
-    /// Replay a real-time DDS run's command timing: feed_plant_sim's `delay_trace_file` (which command each period applied and from when), from its first command on, instead of command_delay_s
+    /// Replay a real-time DDS run's command timing: feed_plant_sim's `delay_trace_file` (which command each period applied and from when), from the sample its first command answered, instead of command_delay_s.
     #[arg(long = "delay-trace", value_name = "FILE.json")]
     delay_trace: Option<PathBuf>,
     /// Simulated time [s] (default 20; with --cycle the most the cycle may take, default 600).

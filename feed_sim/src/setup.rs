@@ -3,13 +3,13 @@
 //! duration and any scheduled parameter changes; or a drill cycle (the goal YAML `ros2 action
 //! send_goal` takes), which then replaces the reference and ends the run when it ends.
 
-use feed_plant_sim::command_timing::{AppliedCommand, CommandTiming};
 use std::path::PathBuf;
 
 use feed_controller::drill::DrillGoal;
 use feed_controller::params::ControllerConfig;
 use feed_controller::reference::ReferenceProfile;
 use feed_params::{parse_params_yaml_for, ParamSet, Value};
+use feed_plant_sim::command_timing::{AppliedCommand, CommandTiming};
 use serde::Deserialize;
 
 /// The paper's design, the base of every run (`launch_scripts/params/paper.yaml`).
@@ -236,8 +236,10 @@ impl SimSetup {
             return Err(SetupError::Cycle(format!("--cycle-after {cycle_after_s}: a time >= 0 s")));
         }
         let replay = args.delay_trace.as_deref().map(|path| read_command_timing(path, &plant_params)).transpose()?;
-        let rest_periods = replay.as_ref().map_or(0, |t| t.from_first_answer().0);
-        let command_timing = replay.as_ref().map(|t| t.from_first_answer().1.to_vec());
+        let (rest_periods, command_timing) = match replay.as_ref().map(CommandTiming::from_first_answer) {
+            Some((rest, periods)) => (rest, Some(periods.to_vec())),
+            None => (0, None),
+        };
         Ok(SimSetup {
             controller_params,
             plant_params,

@@ -189,7 +189,7 @@ impl Node {
         };
         if late {
             // The freshest there is (the loop waited for a newer one): the usual latency now.
-            self.gate.rebase_usual_latency();
+            self.gate.rebase_usual_latency_on(stamp.to_secs_f64(), received_s);
             self.log.debug(&format!("{} sample came late and none newer followed: its latency is the usual one now", JOINT_STATES.name));
         }
         if self.counters.refused_burst > 0 {
