@@ -19,6 +19,12 @@ cargo test --release --workspace --no-fail-fast 2>&1 | tee tests/.rust-tests.log
 rust_status=${PIPESTATUS[0]}
 set -e
 
+step "vendored RustDDS's own unit tests (the in-tree patches' tests among them, third_party/README.md)"
+set +e
+CARGO_TARGET_DIR="$root/target" cargo test --release --manifest-path third_party/rustdds/Cargo.toml --lib 2>&1 | tee tests/.vendored-tests.log
+vendored_status=${PIPESTATUS[0]}
+set -e
+
 step "fault campaign (quick: loss, delay, jitter, link-down between two network namespaces)"
 set +e
 bash tests/faults.sh --quick --check 2>&1 | tee tests/.faults.log
@@ -37,13 +43,14 @@ py_status=${PIPESTATUS[0]}
 set -e
 
 step "done"
-read -r rust_passed rust_failed < <(grep -E '^test result:' tests/.rust-tests.log | awk '{p+=$4; f+=$6} END {print p+0, f+0}')
+read -r rust_passed rust_failed < <(grep -hE '^test result:' tests/.rust-tests.log tests/.vendored-tests.log | awk '{p+=$4; f+=$6} END {print p+0, f+0}')
 py_line=$(grep -E '[0-9]+ (passed|failed)' tests/.py-tests.log | tail -n 1)
 py_passed=$(sed -nE 's/(^|.*[^0-9])([0-9]+) passed.*/\2/p' <<<"$py_line"); py_passed=${py_passed:-0}
 py_failed=$(sed -nE 's/(^|.*[^0-9])([0-9]+) failed.*/\2/p' <<<"$py_line"); py_failed=${py_failed:-0}
 echo "rust: $rust_passed passed, $rust_failed failed; python: $py_passed passed, $py_failed failed"
 [ "$rust_status" -eq 0 ] || echo "Rust tests failed (see tests/.rust-tests.log)"
+[ "$vendored_status" -eq 0 ] || echo "vendored RustDDS tests failed (see tests/.vendored-tests.log)"
 [ "$py_status" -eq 0 ] || echo "Python tests failed (see tests/.py-tests.log)"
 [ "$faults_status" -eq 0 ] || echo "fault campaign failed (see tests/.faults.log)"
 echo "total: $((rust_passed + py_passed)) passed, $((rust_failed + py_failed)) failed"
-[ "$rust_status" -eq 0 ] && [ "$py_status" -eq 0 ] && [ "$faults_status" -eq 0 ]
+[ "$rust_status" -eq 0 ] && [ "$vendored_status" -eq 0 ] && [ "$py_status" -eq 0 ] && [ "$faults_status" -eq 0 ]

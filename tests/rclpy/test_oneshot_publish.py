@@ -8,6 +8,10 @@ a script: a new interpreter and participant each, as the CLI is), AT_ONCE at a t
 publish one ReferenceProfile `hold` with an offset of its own, alternating in sign; the
 controller logs every profile it accepts, and every one of the offsets must be in its log.
 
+The second test repeats it with our discovery thread made to lag seconds behind (SCHED_IDLE on
+a CPU that a busy process takes half of): the writer is then matched after its sample arrived,
+and often after its participant said goodbye (third_party/README.md, rustdds rows 2 and 3).
+
 Domain 61. Binaries as in test_user_tracking.py (FEED_BIN_DIR, else target/release).
 """
 import os
@@ -24,6 +28,7 @@ from test_user_tracking import PAPER, binary
 
 DOMAIN = 61
 ONESHOTS = int(os.environ.get("FEED_ONESHOTS", "200"))
+LAGGING_ONESHOTS = int(os.environ.get("FEED_LAGGING_ONESHOTS", "80"))
 AT_ONCE = 8
 MATCH_TIMEOUT_S = 30.0
 ACCEPTED = re.compile(r"following reference profile hold \(.*offset (\S+) m,")
@@ -34,8 +39,9 @@ def offset_of(i):
     return (i + 1) * 1e-6 * (1 if i % 2 == 0 else -1)
 
 
-def publish_once(i):
-    """The body of one `ros2 topic pub --once feed/reference_profile ...` process."""
+def publish_once(i, published_dir):
+    """The body of one `ros2 topic pub --once feed/reference_profile ...` process. It leaves a
+    file named i in published_dir once its sample is handed to rclpy."""
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=DOMAIN)
     node = rclpy.create_node(f"oneshot_{i}", context=context)
@@ -46,6 +52,7 @@ def publish_once(i):
             return 2
         time.sleep(0.01)
     pub.publish(ReferenceProfile(waveform="hold", offset=offset_of(i)))
+    open(os.path.join(published_dir, str(i)), "w").close()
     time.sleep(0.1)
     # leave as the CLI does: node and context shut down, so the participant says goodbye
     node.destroy_node()
@@ -53,21 +60,58 @@ def publish_once(i):
     return 0
 
 
-def start_publisher(i):
-    return subprocess.Popen([sys.executable, __file__, str(i)], env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN)))
+def start_publisher(i, published_dir):
+    return subprocess.Popen([sys.executable, __file__, str(i), str(published_dir)],
+                            env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN)))
 
 
 def accepted_offsets(log_path):
     return [float(m.group(1)) for m in ACCEPTED.finditer(log_path.read_text(errors="replace"))]
 
 
-def test_every_oneshot_publication_arrives(tmp_path):
+def discovery_thread(pid, timeout_s=10.0):
+    """The thread id of RustDDS's discovery thread in process `pid` (named "RustDDS discove")."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            try:
+                with open(f"/proc/{pid}/task/{task}/comm") as f:
+                    if f.read().strip() == "RustDDS discove":
+                        return int(task)
+            except FileNotFoundError:
+                pass
+        time.sleep(0.05)
+    raise AssertionError("the controller has no RustDDS discovery thread")
+
+
+def starve_in_bursts(on_s, off_s):
+    """Body of a process that keeps CPU 0 busy for on_s, then leaves it free for off_s, forever."""
+    os.sched_setaffinity(0, {0})
+    while True:
+        end = time.monotonic() + on_s
+        while time.monotonic() < end:
+            pass
+        time.sleep(off_s)
+
+
+def run_oneshots(tmp_path, count, lagging_discovery=False):
     log_path = tmp_path / "feed_controller.log"
+    published_dir = tmp_path / "published"
+    published_dir.mkdir()
     with open(log_path, "w") as log:
         controller = subprocess.Popen(
             [binary("feed_controller"), "--ros-args", "--params-file", str(PAPER)],
             env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN)), stdout=log, stderr=subprocess.STDOUT)
+    hog = None
     try:
+        if lagging_discovery:
+            # Our discovery thread falls behind the publishers, as on a loaded cell PC: it runs
+            # SCHED_IDLE on CPU 0, where a busy process takes 0.3 s of every 0.6 s. It then learns
+            # of a publisher seconds after the publisher's sample, and often after it has left.
+            tid = discovery_thread(controller.pid)
+            os.sched_setaffinity(tid, {0})
+            os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+            hog = subprocess.Popen([sys.executable, __file__, "--starve"])
         failed, running = [], []
         t0 = time.monotonic()
 
@@ -84,41 +128,59 @@ def test_every_oneshot_publication_arrives(tmp_path):
                     p.wait()
                     rc = "hung"
                 if rc != 0:
-                    failed.append((p.args[-1], rc))
+                    failed.append((int(p.args[2]), rc))
                 running.remove(p)
 
-        for i in range(ONESHOTS):
+        for i in range(count):
             while len(running) >= AT_ONCE:
                 reap(block=False)
                 time.sleep(0.005)
-            running.append(start_publisher(i))
+            running.append(start_publisher(i, published_dir))
         reap(block=True)
+        # A publisher that never matched (exit 2) fails the test. One that hung or crashed inside
+        # rclpy (9.1.2 / Fast DDS: about one process in several hundred, SIGSEGV or a hang in its
+        # shutdown, seen in CI) is the peer's defect: reported, and if that happened before its
+        # publish, there is no sample to wait for.
+        unmatched = [i for i, rc in failed if rc == 2]
+        assert not unmatched, f"publishers that never matched the controller's subscription: {unmatched}"
+        published = sorted(int(f.name) for f in published_dir.iterdir())
+        peer_failed = [(i, rc) for i, rc in failed if i not in published]
+        if failed:
+            print(f"publisher processes that exited non-zero: {failed}; before publishing: {peer_failed}")
+        assert len(peer_failed) <= max(1, count // 100), f"too many rclpy processes failed: {peer_failed}"
         # every publisher waited for the match and stayed 0.1 s: the controller had them by now,
         # but its log line may still be on its way to the file
-        expected = sorted(offset_of(i) for i in range(ONESHOTS))
+        expected = sorted(offset_of(i) for i in published)
         deadline = time.monotonic() + 5.0
         while sorted(accepted_offsets(log_path)) != expected and time.monotonic() < deadline:
             time.sleep(0.1)
         got = accepted_offsets(log_path)
         missing = sorted(set(expected) - set(got))
-        print(f"{ONESHOTS} one-shot publishers in {time.monotonic() - t0:.1f} s, {len(got)} received")
-        assert not missing, f"{len(missing)} of {ONESHOTS} one-shot samples lost, offsets {missing[:10]}..."
-        assert sorted(got) == expected, "a sample arrived twice or an unexpected one arrived"
-        # A publisher that never matched (exit 2) fails the test. One that published (its sample is
-        # in the log) and then crashed or hung inside rclpy's own shutdown (rclpy 9.1.2 / Fast DDS: about
-        # one process in several hundred, SIGSEGV) is the peer's defect, reported but not ours.
-        received = set(got)
-        ours = [(i, rc) for i, rc in failed if rc == 2 or offset_of(int(i)) not in received]
-        if failed:
-            print(f"publisher processes that exited non-zero after their sample arrived: {failed}")
-        assert not ours, f"publisher processes that did not match or failed: {ours}"
+        print(f"{count} one-shot publishers in {time.monotonic() - t0:.1f} s, {len(published)} published, {len(got)} received")
+        assert not missing, f"{len(missing)} of {len(published)} published one-shot samples lost, offsets {missing[:10]}..."
+        assert len(got) == len(set(got)), "a sample arrived twice"
+        assert set(got) <= {offset_of(i) for i in range(count)}, "an unexpected sample arrived"
     finally:
+        if hog is not None:
+            hog.kill()
+            hog.wait()
         controller.terminate()
         controller.wait(timeout=20)
 
 
+def test_every_oneshot_publication_arrives(tmp_path):
+    run_oneshots(tmp_path, ONESHOTS)
+
+
+def test_oneshot_publications_arrive_while_our_discovery_lags(tmp_path):
+    """Without the third row's two changes, 4 of 80 were lost in each of two runs (7-13 of 200)."""
+    run_oneshots(tmp_path, LAGGING_ONESHOTS, lagging_discovery=True)
+
+
 if __name__ == "__main__":
-    status = publish_once(int(sys.argv[1]))
+    if sys.argv[1] == "--starve":
+        starve_in_bursts(0.3, 0.3)
+    status = publish_once(int(sys.argv[1]), sys.argv[2])
     sys.stdout.flush()
     # skip the interpreter's teardown: when the node and context were left to it, one process
     # in 200 died of SIGSEGV (rclpy 9.1.2 / Fast DDS); they are shut down explicitly above
