@@ -20,7 +20,8 @@ async fn realtime_publishes_at_rate_hz_and_closes_the_loop() {
     let mut plant = PlantProcess::start(
         DOMAIN,
         &dir,
-        &["mode:=realtime", "rate_hz:=200.0", "duration_s:=3.0", "command_timeout_s:=0.5", &stats_param],
+        // Without friction a proportional loop settles at its setpoint (the plant integrates).
+        &["mode:=realtime", "rate_hz:=200.0", "duration_s:=3.0", "command_timeout_s:=0.5", "friction.coulomb:=0.0", "friction.stribeck:=0.0", &stats_param],
     );
     let samples = peer.joint_states.async_stream();
     futures::pin_mut!(samples);
@@ -38,8 +39,13 @@ async fn realtime_publishes_at_rate_hz_and_closes_the_loop() {
                     arrivals.push(Instant::now());
                     stamps.push(js.header.stamp.to_nanos());
                     last_y = js.position[0];
-                    // Saturated as every controller on the interface must (the plant refuses |u| > 10 V).
-                    peer.send(js.header.stamp, (400.0 * (0.004 - last_y)).clamp(-10.0, 10.0));
+                    // 100 V/m: crossover ~20 rad/s, well below the drive's lightly damped speed-loop
+                    // resonance (188 rad/s), so delays of several periods keep it stable. (400 V/m
+                    // was unstable even in continuous time: s³ + a1·s² + a0·s + 400·gain fails
+                    // Routh's a1·a0 > 400·gain, and only saturation bounded its limit cycle; CI
+                    // once ended it at -10.6 mm.) Saturated as every controller on the interface
+                    // must (the plant refuses |u| > 10 V).
+                    peer.send(js.header.stamp, (100.0 * (0.004 - last_y)).clamp(-10.0, 10.0));
                 }
                 _ if !arrivals.is_empty() => break, // silence after samples: the run is over
                 _ => {}
@@ -60,7 +66,7 @@ async fn realtime_publishes_at_rate_hz_and_closes_the_loop() {
     assert!(stamps.windows(2).all(|w| w[1] > w[0]), "stamps not increasing");
     let now_ns = SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_nanos() as i64;
     assert!((now_ns - stamps[n - 1]).abs() < 30_000_000_000, "stamps are not system time");
-    assert!(last_y > 0.002, "the loop should move the axis towards 4 mm: {last_y}");
+    assert!((last_y - 0.004).abs() < 2e-4, "the loop should have settled at 4 mm: {last_y}");
 
     let stats = read_stats(&stats_file);
     assert_eq!(stats["mode"], "realtime");
