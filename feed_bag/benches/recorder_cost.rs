@@ -35,7 +35,7 @@ fn js(k: u64) -> JointState {
     JointState { header: header(k), name: vec!["feed_joint".into()], position: vec![(k as f64 * 1e-3).sin() * 0.05], ..Default::default() }
 }
 fn cmd(k: u64) -> DriveCommand {
-    DriveCommand { header: header(k), voltage: (k as f64 * 1e-3).cos() }
+    DriveCommand { header: header(k), voltage: (k as f64 * 1e-3).cos(), planned_voltage: vec![(k as f64 * 1e-3 + 1e-3).cos()] }
 }
 fn cs(k: u64) -> ControllerState {
     ControllerState {

@@ -95,7 +95,7 @@ fn run() -> Result<(), String> {
         };
         w.write_msg(joints, t, &js).map_err(e)?;
         if i % 2 == 0 {
-            let c = DriveCommand { header: Header { stamp, frame_id: "feed".into() }, voltage: 0.05 * i as f64 - 3.0 };
+            let c = DriveCommand { header: Header { stamp, frame_id: "feed".into() }, voltage: 0.05 * i as f64 - 3.0, ..Default::default() };
             w.write_msg(command, t, &c).map_err(e)?;
         }
         if i % 4 == 0 {

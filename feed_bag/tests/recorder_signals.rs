@@ -128,7 +128,7 @@ fn joint_state(k: u64) -> JointState {
     JointState { header: stamp(k), name: vec!["feed_joint".into()], position: vec![k as f64 * 1e-6], ..Default::default() }
 }
 fn command(k: u64) -> DriveCommand {
-    DriveCommand { header: stamp(k), voltage: k as f64 * 1e-3 }
+    DriveCommand { header: stamp(k), voltage: k as f64 * 1e-3, ..Default::default() }
 }
 fn controller_state(k: u64) -> ControllerState {
     ControllerState { header: stamp(k), controller: "mrac".into(), cycle: k, position: k as f64 * 1e-6, ..Default::default() }

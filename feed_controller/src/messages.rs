@@ -4,7 +4,7 @@
 
 use feed_msgs::action::{DrillCycleFeedback, DrillCycleGoal, DrillCycleResult};
 use feed_msgs::builtin_interfaces::Time;
-use feed_msgs::msg::{ControllerState, ReferenceProfile as ReferenceProfileMsg};
+use feed_msgs::msg::{ControllerState, DriveCommand, ReferenceProfile as ReferenceProfileMsg};
 use feed_msgs::sensor_msgs::JointState;
 use feed_msgs::std_msgs::Header;
 
@@ -14,6 +14,16 @@ use crate::supervisor::{ControllerOutput, Fault};
 
 /// The joint the controller reads on `feed/joint_states`.
 pub use feed_msgs::topics::FEED_JOINT as JOINT_NAME;
+
+/// The `feed/command` of one cycle, stamped with the stamp of the measurement it answers: the
+/// command and, when there is one, its plan for the next period.
+pub fn drive_command(stamp: Time, out: &ControllerOutput) -> DriveCommand {
+    DriveCommand {
+        header: Header { stamp, frame_id: String::new() },
+        voltage: out.command_v,
+        planned_voltage: if out.planned_command_v.is_finite() { vec![out.planned_command_v] } else { Vec::new() },
+    }
+}
 
 /// Per-cycle figures the node adds to a [`ControllerOutput`] on `feed/controller_state`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -129,6 +129,8 @@ pub static PARAMS: ParamTable = ParamTable {
             "Adaptive mode: upper bound of the learnt Coulomb amplitude."),
         double("delay_compensation_s", 0.0, Range::Double { min: 0.0, max: 0.05 }, "s",
             "Known command delay (sample to the drive applying it) the controller predicts over; 0 = none. Must be below one period."),
+        flag("planned_command", true,
+            "Send with each command the one planned for the next period (the law run one period ahead on the position its observer predicts), which a drive applies when that period's sample or answer is lost, instead of holding the last command; the laws take it as applied over a gap. Off: the drive holds, and so do the laws."),
         double("stroke.min_m", -0.1, Range::Double { min: -10.0, max: 10.0 }, "m",
             "Lower end of the allowed travel; profiles and setpoints leaving [min, max] are refused."),
         double("stroke.max_m", 0.1, Range::Double { min: -10.0, max: 10.0 }, "m",
@@ -276,6 +278,9 @@ pub struct ControllerConfig {
     pub friction_compensation: FrictionCompensationConfig,
     /// Known command delay the laws predict over [s].
     pub delay_compensation_s: f64,
+    /// Each command carries the one planned for the next period, which the drive applies over
+    /// lost samples (`planned_command`).
+    pub planned_command: bool,
     /// What a measurement must satisfy to be believed (`plausibility.*`).
     pub sample_limits: SampleLimits,
     /// Motion limits of every reference.
@@ -526,6 +531,7 @@ impl ControllerConfig {
             bumpless_transfer_time_s,
             friction_compensation,
             delay_compensation_s,
+            planned_command: set.bool("planned_command"),
             sample_limits,
         })
     }

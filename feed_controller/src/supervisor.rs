@@ -8,10 +8,16 @@
 //! them consistent. Inactive MRAC laws do not adapt (their error says nothing about θ while
 //! another law drives); they resume adapting when they take over, from θ where it was.
 //!
-//! Lost samples: when the stamps advance by more than one period, the drive held the last command
-//! meanwhile; every law is first advanced over the missing periods under that command
-//! ([`ControlLaw::bridge`]: observers predict or step on the interpolated position, filters and
-//! the reference model step, nothing adapts), then takes its usual one-period step to this sample.
+//! The planned command: with each command goes the one the active law would send at the next
+//! sample, were the position there what the pole-placement ESO predicts (it runs whichever law
+//! is active); a drive applies it when that sample or its answer is lost, where holding the last
+//! command would miss a period's feed-forward and friction-compensation change.
+//!
+//! Lost samples: when the stamps advance by more than one period, the drive applied the planned
+//! command meanwhile (or held the last one: `planned_command` off); every law is first advanced
+//! over the missing periods under that command ([`ControlLaw::bridge`]: observers predict or step
+//! on the interpolated position, filters and the reference model step, nothing adapts), then
+//! takes its usual one-period step to this sample.
 //! A gap beyond [`MAX_BRIDGED_PERIODS`] is a stalled loop, not a lost sample: one step, as
 //! before; beyond `measurement_timeout_s` the laws restart from the measurement.
 //!
@@ -113,6 +119,10 @@ pub struct ControllerOutput {
     pub mrac_fallback_active: bool,
     /// The drill cycle's phase after this cycle (None when no cycle runs).
     pub drill_phase: Option<Phase>,
+    /// The command planned for the next period [V], for the drive to apply should that period's
+    /// sample or this command's successor be lost; NaN when there is none (a fault,
+    /// `planned_command` off).
+    pub planned_command_v: f64,
 }
 
 impl ControllerOutput {
@@ -145,6 +155,9 @@ pub struct Supervisor {
     friction: FrictionCompensator,
     /// The compensation applied at the last cycle [V].
     last_friction_v: f64,
+    /// The net command (as the laws see it) the drive applies over missing periods: the planned
+    /// one, or the last one held.
+    gap_net_v: f64,
     last_time_s: f64,
     mean_period_s: f64,
     /// The mean spacing per period spanned (a gap of k whole periods counts k times) and the
@@ -174,6 +187,7 @@ impl Supervisor {
             last_y_mm: 0.0,
             friction: FrictionCompensator::new(&config.friction_compensation),
             last_friction_v: 0.0,
+            gap_net_v: 0.0,
             last_time_s: f64::NAN,
             mean_period_s: config.period_s,
             mean_sampling_period_s: config.period_s,
@@ -388,7 +402,63 @@ impl Supervisor {
             cycle.step(&out, &mut self.reference);
             out.drill_phase = Some(cycle.phase()).filter(|_| !cycle.finished());
         }
+        if out.fault == Fault::None && self.config.planned_command {
+            let (planned_v, planned_net_v) = self.planned_command(time_s);
+            if planned_v.is_finite() && planned_net_v.is_finite() {
+                out.planned_command_v = planned_v;
+                self.gap_net_v = planned_net_v;
+            }
+        }
         out
+    }
+
+    /// The command for the next period, and its net part (without the friction compensation):
+    /// the active law one period on, given the position the ESO predicts under the command just
+    /// applied, the reference there, and this cycle's offset. The law runs on a copy; nothing of
+    /// the supervisor changes.
+    fn planned_command(&self, time_s: f64) -> (f64, f64) {
+        let y_mm = self.pole_placement.predicted_position_mm();
+        if !y_mm.is_finite() {
+            return (f64::NAN, f64::NAN);
+        }
+        let next_s = time_s + self.config.period_s;
+        let (r, ahead) = self.reference_mm(next_s, self.reference.peek(next_s));
+        let active = active_law(&self.config);
+        let law = match active {
+            ActiveLaw::PolePlacement => self.pole_placement.clone().update(y_mm, &r),
+            ActiveLaw::MracPaper => self.mrac_paper.clone().update(y_mm, &r),
+            ActiveLaw::MracRd3 => self.mrac_rd3.clone().update(y_mm, &r),
+        };
+        let friction_v = self.friction_command_v(active, &ahead);
+        let limit = self.config.model.command_limit_v;
+        let command = (law.command_v + friction_v + self.offset_v).clamp(-limit, limit);
+        (command, command - friction_v)
+    }
+
+    /// The reference at `time_s` in the laws' terms, with the feed-forward's instants, and the
+    /// reference one period on (the friction compensation's sign). The command holds from
+    /// t + δ over one period: feed-forward acts at its middle, the friction sign is the one the
+    /// axis must have at its end.
+    fn reference_mm(&self, time_s: f64, reference: ReferenceSample) -> (ReferenceMm, ReferenceSample) {
+        let dt = self.config.period_s;
+        let delay = self.config.delay_compensation_s;
+        let start = if delay > 0.0 { self.reference.peek(time_s + delay) } else { reference };
+        let half = self.reference.peek(time_s + delay + 0.5 * dt);
+        let ahead = self.reference.peek(time_s + delay + dt);
+        let r = ReferenceMm {
+            position: Millimetre::from_metres(reference.position_m),
+            velocity: Millimetre::from_metres(reference.velocity_m_s),
+            acceleration: Millimetre::from_metres(reference.acceleration_m_s2),
+            feedforward: FeedforwardReference {
+                position: Millimetre::from_metres(start.position_m),
+                velocity: Millimetre::from_metres(start.velocity_m_s),
+                acceleration: Millimetre::from_metres(start.acceleration_m_s2),
+                mid_velocity: Millimetre::from_metres(half.velocity_m_s),
+                mid_acceleration: Millimetre::from_metres(half.acceleration_m_s2),
+                mid_jerk: Millimetre::from_metres(ahead.acceleration_m_s2 - start.acceleration_m_s2) / dt,
+            },
+        };
+        (r, ahead)
     }
 
     fn update_laws(&mut self, time_s: f64, period_s: f64, position_m: f64, measurement_time_s: f64) -> ControllerOutput {
@@ -424,34 +494,17 @@ impl Supervisor {
             self.align_all(y_mm);
         }
         self.track_sample_period(time_s);
-        // The command holds from t + δ over one period: feed-forward acts at its middle, the
-        // friction sign is the one the axis must have at its end.
-        let dt = self.config.period_s;
-        let delay = self.config.delay_compensation_s;
-        let start = if delay > 0.0 { self.reference.peek(time_s + delay) } else { reference };
-        let half = self.reference.peek(time_s + delay + 0.5 * dt);
-        let ahead = self.reference.peek(time_s + delay + dt);
-        let r = ReferenceMm {
-            position: Millimetre::from_metres(reference.position_m),
-            velocity: Millimetre::from_metres(reference.velocity_m_s),
-            acceleration: Millimetre::from_metres(reference.acceleration_m_s2),
-            feedforward: FeedforwardReference {
-                position: Millimetre::from_metres(start.position_m),
-                velocity: Millimetre::from_metres(start.velocity_m_s),
-                acceleration: Millimetre::from_metres(start.acceleration_m_s2),
-                mid_velocity: Millimetre::from_metres(half.velocity_m_s),
-                mid_acceleration: Millimetre::from_metres(half.acceleration_m_s2),
-                mid_jerk: Millimetre::from_metres(ahead.acceleration_m_s2 - start.acceleration_m_s2) / dt,
-            },
-        };
+        let (r, ahead) = self.reference_mm(time_s, reference);
         if missing > 0 && missing <= MAX_BRIDGED_PERIODS {
-            // Samples were lost (the stamps advanced by more than a period): the drive held the
-            // last command meanwhile; every law is advanced over those periods first, so each
-            // observer and filter steps one period to this sample as usual instead of taking the
-            // whole gap's motion for one period's (a velocity spike, a command jump).
-            self.pole_placement.bridge(missing, y_mm, &r);
-            self.mrac_paper.bridge(missing, y_mm, &r);
-            self.mrac_rd3.bridge(missing, y_mm, &r);
+            // Samples were lost (the stamps advanced by more than a period): the drive applied
+            // the planned command meanwhile (or held the last); every law is advanced over those
+            // periods first, so each observer and filter steps one period to this sample as
+            // usual instead of taking the whole gap's motion for one period's (a velocity spike,
+            // a command jump).
+            let gap_v = self.gap_net_v;
+            self.pole_placement.bridge(missing, y_mm, &r, gap_v);
+            self.mrac_paper.bridge(missing, y_mm, &r, gap_v);
+            self.mrac_rd3.bridge(missing, y_mm, &r, gap_v);
         }
         let pp = self.pole_placement.update(y_mm, &r);
         let paper = self.mrac_paper.update(y_mm, &r);
@@ -476,6 +529,8 @@ impl Supervisor {
 
         // The laws see the net input: the compensation cancels friction their models lack.
         let net = command - friction_v;
+        // Held over a gap unless a plan replaces it (`update_measured`).
+        self.gap_net_v = net;
         self.pole_placement.applied(net, saturated);
         self.mrac_paper.applied(net, saturated);
         self.mrac_rd3.applied(net, saturated);
@@ -679,6 +734,7 @@ impl Supervisor {
             mrac_guard_trips: self.mrac_rd3.guard_trips(),
             mrac_fallback_active: self.mrac_rd3.fallback_active(),
             drill_phase: None,
+            planned_command_v: f64::NAN,
         }
     }
 }

@@ -8,7 +8,9 @@
 //! once; the command reaches the plant after its own transport delay; at each period the plant
 //! applies the newest-stamped command that has arrived (an older stamp is refused, as its
 //! authority does) — from its arrival instant when that was after the sample, otherwise from the
-//! sample instant — and holds the last one when nothing new came (feed_plant_sim's real-time loop).
+//! sample instant — and when nothing new came, the last command's plan for the next period (from
+//! the instant after the sample that the last command took to arrive), then holds that
+//! (feed_plant_sim's real-time loop).
 
 use feed_controller::params::{ControllerConfig, PARAMS};
 use feed_controller::reference::ReferenceProfile;
@@ -118,12 +120,14 @@ fn run(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network) -> Run {
     let dt = cfg.period_s;
     let steps = (seconds / dt).round() as usize;
     // In flight: samples (arrival, stamp index, position, the answer's delay) and commands
-    // (arrival, stamp index, V).
+    // (arrival, stamp index, V, planned V).
     let mut samples: Vec<(f64, usize, f64, Option<f64>)> = Vec::new();
-    let mut commands: Vec<(f64, usize, f64)> = Vec::new();
+    let mut commands: Vec<(f64, usize, f64, f64)> = Vec::new();
     let mut last_answered: Option<usize> = None;
     let mut last_time = f64::NAN;
-    let mut applied: Option<(usize, f64)> = None;
+    // The drive: the newest stamp applied, the command it holds, the plan still to apply and
+    // the delay after its sample at which the last command arrived.
+    let (mut newest, mut held_v, mut plan, mut last_delay): (Option<usize>, f64, Option<f64>, f64) = (None, 0.0, None, 0.0);
     let (mut peak, mut saturated, mut answered, mut refused, mut lost) = (0.0f64, 0usize, 0usize, 0usize, 0usize);
     let limit = cfg.model.command_limit_v;
     let (mut last_u, mut max_step) = (f64::NAN, 0.0f64);
@@ -159,23 +163,34 @@ fn run(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network) -> Run {
             }
             last_u = out.command_v;
             if let Some(d) = down {
-                commands.push((arrival + d, j, out.command_v));
+                commands.push((arrival + d, j, out.command_v, out.planned_command_v));
             }
         }
         // The newest-stamped command arrived by then; older stamps are refused.
-        let mut from_arrival = 0.0;
-        commands.retain(|&(arrival, j, v)| {
+        let mut fresh = None;
+        commands.retain(|&(arrival, j, v, planned)| {
             if arrival > step_at {
                 return true;
             }
-            if applied.is_none_or(|(s, _)| j > s) {
-                applied = Some((j, v));
-                from_arrival = (arrival - t).max(0.0);
+            if newest.is_none_or(|s| j > s) {
+                newest = Some(j);
+                fresh = Some((v, planned, (arrival - t).max(0.0)));
             }
             false
         });
-        let u = applied.map_or(0.0, |a| a.1);
-        plant.step_with_delay(u, from_arrival);
+        let (u, from) = match fresh {
+            Some((v, planned, delay)) => {
+                plan = Some(planned).filter(|p| p.is_finite());
+                last_delay = delay;
+                (v, delay)
+            }
+            None => match plan.take() {
+                Some(p) => (p, last_delay),
+                None => (held_v, 0.0),
+            },
+        };
+        held_v = u;
+        plant.step_with_delay(u, from);
     }
     Run { peak_error_mm: peak, saturated, max_command_step_v: max_step, answered, refused, lost }
 }
@@ -262,22 +277,16 @@ fn every_law_bridges_the_gaps_of_ten_percent_random_loss() {
 /// one-period gain, pole placement on the ESO saturated 17 cycles (20 V command steps), with
 /// precision.yaml's settings 20 cycles and 1.01 mm against 0.027 mm without loss; now neither
 /// saturates, and the command steps after a gap stay within 2.5× the loss-free ones.
-/// Not met (README, Reliability): precision.yaml's peak is still 3× its loss-free one, and least
-/// squares (precision.yaml's MRAC) is bridged over lost samples but not over lost commands, whose
-/// held predecessor it cannot know of (its input-error model takes the command it sent as applied).
+/// Not met (README, Reliability): precision.yaml's peak is still 2.7× its loss-free one (0.074
+/// mm against 0.027 mm; 0.082 mm when the drive held the last command): its peaks come after
+/// gaps at the sine's reversals, where the friction the ESO must catch up with changes fastest.
 #[test]
 fn the_extended_state_observer_laws_do_not_saturate_at_ten_percent_sample_loss() {
-    let mut ls = precision();
-    ls.extend([
-        ("controller", Value::string("mrac")),
-        ("mrac.adaptation_law", Value::string("least_squares")),
-        ("mrac.friction_regressor", Value::Bool(true)),
-    ]);
     // (name, changes, saturated cycles at 10 % sample loss before the laws were bridged)
     let cases: [(&str, Vec<(&str, Value)>, usize); 3] = [
         ("pole placement on the ESO", vec![("observer.kind", Value::string("extended_state"))], 1082),
         ("precision.yaml pole placement", precision(), 1083),
-        ("precision.yaml mrac least squares", ls, 3258),
+        ("precision.yaml mrac least squares", precision_least_squares(), 3258),
     ];
     for (name, changes, before) in cases {
         let cfg = config(&changes);
@@ -285,14 +294,53 @@ fn the_extended_state_observer_laws_do_not_saturate_at_ten_percent_sample_loss()
         let samples = run(&cfg, 5.0, &mut Lossy(0.1, 0.0, Rng(77)));
         eprintln!("{name}: no loss {base:?}\n  10 % of the samples {samples:?}");
         assert_eq!(base.saturated, 0, "{name}: {base:?}");
-        assert!(samples.saturated * 20 < before, "{name}: {samples:?}, {before} saturated cycles before");
-        if name != "precision.yaml mrac least squares" {
-            assert_eq!(samples.saturated, 0, "{name}: {samples:?}");
-            assert!(samples.max_command_step_v <= 2.5 * base.max_command_step_v, "{name}: the command jumps after a gap: {samples:?}");
-            // precision.yaml: 0.082 mm against 0.027 mm (3.0×); on the paper's gains 1.01×
-            assert!(samples.peak_error_mm <= 3.5 * base.peak_error_mm, "{name}: {samples:?} against {base:?}");
-        }
-        let both = run(&cfg, 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
-        eprintln!("  10 % of the samples and of the commands {both:?}");
+        assert_eq!(samples.saturated, 0, "{name}: {samples:?}, {before} saturated cycles before");
+        assert!(samples.max_command_step_v <= 2.5 * base.max_command_step_v, "{name}: the command jumps after a gap: {samples:?}");
+        // precision.yaml: 0.074 mm against 0.027 mm (2.7×); on the paper's gains 1.0×
+        assert!(samples.peak_error_mm <= 3.0 * base.peak_error_mm, "{name}: {samples:?} against {base:?}");
     }
+}
+
+fn precision_least_squares() -> Vec<(&'static str, Value)> {
+    let mut ls = precision();
+    ls.extend([
+        ("controller", Value::string("mrac")),
+        ("mrac.adaptation_law", Value::string("least_squares")),
+        ("mrac.friction_regressor", Value::Bool(true)),
+    ]);
+    ls
+}
+
+/// Lost commands: the drive applies the last command's plan for the period whose answer did not
+/// come, the laws take their own command as applied. Holding the last command instead, as the
+/// drive did before the plan (`planned_command` off), least squares (precision.yaml's MRAC),
+/// whose input-error model then takes a command for applied that never was, diverged: 59 mm and
+/// 355 saturated cycles at 10 % loss of samples and commands; precision.yaml's pole placement
+/// peaked at 0.21 mm with a saturated cycle. With the plan both stay within their loss-free
+/// figures' reach: 4.10 mm against 4.09 mm, 0.084 mm against 0.027 mm, none saturated.
+#[test]
+fn the_planned_command_covers_lost_commands() {
+    let cases = [
+        ("precision.yaml mrac least squares", precision_least_squares(), 1.5),
+        ("precision.yaml pole placement", precision(), 3.5),
+        ("paper", vec![], 1.5),
+    ];
+    for (name, changes, ratio) in cases {
+        let cfg = config(&changes);
+        let base = run(&cfg, 5.0, &mut NoFault);
+        let both = run(&cfg, 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
+        let mut held = changes.clone();
+        held.push(("planned_command", Value::Bool(false)));
+        let held = run(&config(&held), 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
+        eprintln!("{name}: no loss {base:?}\n  10 % of samples and commands, planned {both:?}\n  held {held:?}");
+        assert_eq!(both.saturated, 0, "{name}: {both:?}");
+        assert!(both.peak_error_mm <= ratio * base.peak_error_mm, "{name}: {both:?} against {base:?}");
+        // (The paper's loop, whose error is its lag, comes within 0.3 % either way.)
+        assert!(both.peak_error_mm <= 1.01 * held.peak_error_mm, "{name}: the plan made it worse: {both:?} against {held:?}");
+    }
+    // The plan is what makes the difference: least squares with the drive holding diverges.
+    let mut held = precision_least_squares();
+    held.push(("planned_command", Value::Bool(false)));
+    let held = run(&config(&held), 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
+    assert!(held.saturated > 100, "{held:?}");
 }

@@ -225,7 +225,7 @@ pub const JOINT_STATES: Topic<JointState> = Topic::new(
 pub const COMMAND: Topic<DriveCommand> = Topic::new(
     "feed/command",
     ("feed_controller", "feed_plant_sim (or a real drive), feed_recorder"),
-    "`voltage` [V], stamped with the stamp of the measurement it was computed from",
+    "`voltage` [V], stamped with the stamp of the measurement it was computed from; `planned_voltage` [V]: the command planned for the next period, which the drive applies when that period's answer does not come",
     LOOP_INPUT,
     LOOP_INPUT_NOTE,
 );

@@ -221,6 +221,9 @@ pub mod msg {
         pub header: Header,
         /// [V]
         pub voltage: f64,
+        /// The command planned for the next period [V], at most one (empty: none), for the drive
+        /// to apply should that period's answer not come.
+        pub planned_voltage: Vec<f64>,
     }
     ros_message!(DriveCommand, "feed_msgs/msg/DriveCommand", "../msg/DriveCommand.msg");
 

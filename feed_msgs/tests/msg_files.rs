@@ -289,13 +289,18 @@ fn sample_state() -> ControllerState {
 
 #[test]
 fn serialisation_round_trips_and_layout_is_cdr() {
-    let cmd = DriveCommand { header: Header { stamp: Time { sec: 1, nanosec: 2 }, frame_id: "ab".into() }, voltage: 1.5 };
+    let mut cmd = DriveCommand { header: Header { stamp: Time { sec: 1, nanosec: 2 }, frame_id: "ab".into() }, voltage: 1.5, planned_voltage: vec![] };
     let bytes = to_cdr(&cmd);
-    // header | sec | nanosec | len 3 | 'a' 'b' 0 | pad | 1.5
+    // header | sec | nanosec | len 3 | 'a' 'b' 0 | pad | 1.5 | no plan
     assert_eq!(
         bytes,
-        [0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 3, 0, 0, 0, b'a', b'b', 0, 0, 0, 0, 0, 0, 0, 0, 0xf8, 0x3f]
+        [0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 3, 0, 0, 0, b'a', b'b', 0, 0, 0, 0, 0, 0, 0, 0, 0xf8, 0x3f, 0, 0, 0, 0]
     );
+    assert_eq!(from_cdr_exact::<DriveCommand>(&bytes).unwrap(), cmd);
+    cmd.planned_voltage = vec![2.0];
+    let bytes = to_cdr(&cmd);
+    // ... | 1.5 | len 1 | pad | 2.0
+    assert_eq!(bytes[28..], [1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x40]);
     assert_eq!(from_cdr_exact::<DriveCommand>(&bytes).unwrap(), cmd);
 
     let state = sample_state();

@@ -8,16 +8,19 @@ use serde::{Deserialize, Serialize};
 
 /// One period: the command applied answered the sample `lag` periods before this period's own
 /// (0: its own answer; 1: the previous one, held or late), acting from `delay_s` after the
-/// sample (the one before holding until then). `lag < 0`: no command, 0 V (before the first
-/// command, after the command timeout).
+/// sample (the one before holding until then); `planned`: not that answer's command but its
+/// plan for the next period (its successor did not come). `lag < 0`: no command, 0 V (before
+/// the first command, after the command timeout).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AppliedCommand {
     pub lag: i32,
     pub delay_s: f64,
+    #[serde(default)]
+    pub planned: bool,
 }
 
 impl AppliedCommand {
-    pub const NONE: AppliedCommand = AppliedCommand { lag: -1, delay_s: 0.0 };
+    pub const NONE: AppliedCommand = AppliedCommand { lag: -1, delay_s: 0.0, planned: false };
 }
 
 /// A run's periods in order, from the plant's first step.
@@ -45,7 +48,7 @@ mod tests {
 
     #[test]
     fn a_replay_starts_at_the_sample_the_first_command_answered() {
-        let p = |lag, delay_s| AppliedCommand { lag, delay_s };
+        let p = |lag, delay_s| AppliedCommand { lag, delay_s, planned: false };
         let t = CommandTiming { period_s: 1e-3, periods: vec![AppliedCommand::NONE, AppliedCommand::NONE, AppliedCommand::NONE, p(1, 0.0004), p(0, 0.0002)] };
         let (rest, periods) = t.from_first_answer();
         assert_eq!(rest, 2);

@@ -102,14 +102,14 @@ fn the_realtime_loop_applies_a_late_answer_from_its_arrival_not_from_the_sample(
     // the answer to sample 0 holds over period 1, then a late answer to sample 1 arrives 0.3 ms
     // after sample 2 was taken and a third period holds it.
     core.hand_over(0, &ring, &outbox, 0, &mut events);
-    slot.write(0, 2.0, 100_000);
+    slot.write(0, 2.0, f64::NAN, 100_000);
     core.step(slot.read(), 200_000, &mut events);
     reference.step_with_delay(2.0, 1e-4);
     core.hand_over(PERIOD_NS, &ring, &outbox, PERIOD_NS, &mut events);
     core.step(slot.read(), PERIOD_NS + 900_000, &mut events);
     reference.step(2.0);
     core.hand_over(2 * PERIOD_NS, &ring, &outbox, 2 * PERIOD_NS, &mut events);
-    slot.write(PERIOD_NS, -1.0, 2 * PERIOD_NS + 300_000);
+    slot.write(PERIOD_NS, -1.0, f64::NAN, 2 * PERIOD_NS + 300_000);
     core.step(slot.read(), 2 * PERIOD_NS + 900_000, &mut events);
     let expected = reference.step_with_delay(-1.0, 3e-4);
     core.step(slot.read(), 3 * PERIOD_NS + 900_000, &mut events);
@@ -126,4 +126,40 @@ fn the_realtime_loop_applies_a_late_answer_from_its_arrival_not_from_the_sample(
     early.step(-1.0);
     let from_sample = early.step(-1.0).position_m;
     assert!(!close(from_sample, expected_next.position_m), "{from_sample} vs {}", expected_next.position_m);
+}
+
+#[cfg(feature = "node")]
+#[test]
+fn the_realtime_loop_applies_a_commands_plan_when_its_successor_does_not_come() {
+    use feed_plant_sim::node::realtime::LoopCore;
+    use feed_plant_sim::node::slot::{CommandSlot, Outbox, SampleRing};
+
+    const PERIOD_NS: i64 = 1_000_000;
+    let (slot, ring, outbox) = (CommandSlot::new(), SampleRing::new(), Outbox::new());
+    let mut core = LoopCore::new(linear(1000.0, 0.0), PERIOD_NS, 0);
+    let mut reference = linear(1000.0, 0.0);
+    let mut events = |_| {};
+    // Sample 0 answered 0.1 ms after it with 2 V and a plan of 3 V; samples 1 and 2 never
+    // answered: period 1 applies the plan from 0.1 ms after its sample (as late as the answer
+    // came), period 2 holds it.
+    core.hand_over(0, &ring, &outbox, 0, &mut events);
+    slot.write(0, 2.0, 3.0, 100_000);
+    core.step(slot.read(), 200_000, &mut events);
+    reference.step_with_delay(2.0, 1e-4);
+    core.hand_over(PERIOD_NS, &ring, &outbox, PERIOD_NS, &mut events);
+    core.step(slot.read(), PERIOD_NS + 900_000, &mut events);
+    reference.step_with_delay(3.0, 1e-4);
+    core.hand_over(2 * PERIOD_NS, &ring, &outbox, 2 * PERIOD_NS, &mut events);
+    core.step(slot.read(), 2 * PERIOD_NS + 900_000, &mut events);
+    let expected = reference.step(3.0);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
+    let got = core.plant().state().position_m;
+    assert!(close(got, expected.position_m), "{got} vs {}", expected.position_m);
+    assert_eq!(core.stats().planned, 1, "the plan is applied once, then held");
+    // Holding the command instead is another trajectory.
+    let mut held = linear(1000.0, 0.0);
+    held.step_with_delay(2.0, 1e-4);
+    held.step(2.0);
+    let held = held.step(2.0).position_m;
+    assert!(!close(held, expected.position_m), "{held} vs {}", expected.position_m);
 }

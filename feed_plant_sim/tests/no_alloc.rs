@@ -88,7 +88,7 @@ fn no_alloc_realtime_cycle() {
     let mut k = 0i64;
     for cycle in 0..20_000i64 {
         let now = k * PERIOD_NS;
-        slot.write(core.last_stamp_ns(), 1.0 * (cycle as f64 * 1e-3).sin(), now + 200_000);
+        slot.write(core.last_stamp_ns(), 1.0 * (cycle as f64 * 1e-3).sin(), 1.0 * ((cycle + 1) as f64 * 1e-3).sin(), now + 200_000);
         core.step(slot.read(), now + 300_000, &mut events);
         k += 1;
         let deadline = k * PERIOD_NS;

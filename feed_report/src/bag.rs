@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 
 use feed_bag::{BagMessage, BagReader};
 use feed_msgs::from_cdr;
-use feed_msgs::msg::{ControllerState, DriveCommand};
+use feed_msgs::msg::ControllerState;
 use feed_msgs::sensor_msgs::JointState;
+use feed_msgs::std_msgs::Header;
 use feed_msgs::topics::{COMMAND, CONTROLLER_STATE, JOINT_STATES};
 
 use crate::error::ReportError;
@@ -58,8 +59,10 @@ pub fn series_from_bag(path: &Path, namespace: Option<&str>, command_limit_v: f6
             let joint: JointState = decode(path, &message)?;
             joint_log_ns.entry(joint.header.stamp.to_nanos()).or_insert(message.log_time_ns);
         } else if topic == command_topic {
-            let command: DriveCommand = decode(path, &message)?;
-            commands.push((command.header.stamp.to_nanos(), message.log_time_ns));
+            // Only the stamp counts here: read the header the command starts with, so that bags
+            // recorded before `planned_voltage` was added read as well.
+            let header: Header = decode(path, &message)?;
+            commands.push((header.stamp.to_nanos(), message.log_time_ns));
         }
     }
     // One writer's samples arrive in order, but a recorder that joins late can receive a reliable

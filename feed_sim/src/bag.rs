@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use feed_bag::{BagError, BagOptions, BagWriter, TopicId, TopicInfo};
 use feed_controller::messages::controller_state_msg;
 use feed_msgs::builtin_interfaces::Time;
-use feed_msgs::msg::{DriveCommand, ReferenceProfile};
+use feed_msgs::msg::ReferenceProfile;
 use feed_msgs::rosgraph_msgs::Clock;
 use feed_msgs::std_msgs::Header;
 use feed_msgs::topics::{self, Topic};
@@ -74,8 +74,7 @@ impl SimRecorder {
         let t = step.stamp_ns as u64;
         let joint = topics::feed_joint_state(stamp, step.measured_m);
         self.put(self.joint_states, t, &joint)?;
-        let header = joint.header;
-        let command = DriveCommand { header, voltage: step.output.command_v };
+        let command = feed_controller::messages::drive_command(joint.header.stamp, &step.output);
         self.put(self.command, t, &command)?;
         let state = controller_state_msg(stamp, &step.output, self.cycle);
         self.put(self.controller_state, t, &state)?;

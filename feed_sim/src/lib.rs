@@ -46,6 +46,8 @@ pub struct ClosedLoop {
     next_change: usize,
     /// The last commands sent, by step modulo their count: what a replayed period applies.
     sent_v: [f64; SENT_KEPT],
+    /// And their plans for the period after (NaN: none).
+    planned_v: [f64; SENT_KEPT],
 }
 
 /// Commands kept for a replayed period that applies an earlier answer (`--delay-trace`); an
@@ -76,6 +78,7 @@ impl ClosedLoop {
             step: 0,
             next_change: 0,
             sent_v: [0.0; SENT_KEPT],
+            planned_v: [f64::NAN; SENT_KEPT],
         })
     }
 
@@ -129,13 +132,16 @@ impl ClosedLoop {
         let output = self.supervisor.update(time_s, self.period_ns as f64 * 1e-9, measured_m);
         let k = self.step as usize;
         self.sent_v[k % SENT_KEPT] = output.command_v;
+        self.planned_v[k % SENT_KEPT] = output.planned_command_v;
         let replayed = self.setup.command_timing.as_ref().and_then(|t| t.get(k)).copied();
         let plant_after = match replayed {
-            // A DDS run's period: the answer it applied (this sample's or an earlier one), from
-            // when it arrived.
+            // A DDS run's period: the answer it applied (this sample's or an earlier one, or
+            // that one's plan), from when it arrived.
             Some(p) => {
                 let lag = usize::try_from(p.lag).ok().filter(|&lag| lag <= k && lag < SENT_KEPT);
-                let applied_v = lag.map_or(0.0, |lag| self.sent_v[(k - lag) % SENT_KEPT]);
+                let sent = if p.planned { &self.planned_v } else { &self.sent_v };
+                let applied_v = lag.map_or(0.0, |lag| sent[(k - lag) % SENT_KEPT]);
+                let applied_v = if applied_v.is_finite() { applied_v } else { 0.0 };
                 self.plant.step_with_delay(applied_v, p.delay_s)
             }
             None => self.plant.step(output.command_v),

@@ -68,15 +68,18 @@ pub trait ControlLaw {
     fn align(&mut self, y_mm: f64, velocity_mm_s: f64, acceleration_mm_s2: f64, u_v: f64);
 
     /// Samples were lost: `missing` periods passed between the last sample and this one (`y_mm`,
-    /// `r`), during which the drive held the last applied command. Before this sample's `update`,
-    /// advances every internal state (observers, reference model, regressor filters, integrators)
-    /// over the missing periods with that command held and the measured position and the reference
-    /// moving linearly from the last sample to this one: the law's discretisation for the real
-    /// interval (zero-order hold on the command, first-order hold on the sampled signals), taken
-    /// as `missing` steps of the one-period one, so the following `update` takes the last period
-    /// as usual. Nothing adapts over the gap (no measurement was there to adapt on). Does nothing
+    /// `r`). The last applied command held over its own period, then the drive applied `gap_v`
+    /// (net, as in [`ControlLaw::applied`]) over the missing ones: the command planned for them
+    /// (the supervisor's [`ControllerOutput::planned_command_v`](crate::supervisor::ControllerOutput)),
+    /// or the last command again when the drive holds it. Before this sample's `update`, advances
+    /// every internal state (observers, reference model, regressor filters, integrators) over the
+    /// missing periods under those commands, the measured position and the reference moving
+    /// linearly from the last sample to this one: the law's discretisation for the real interval
+    /// (zero-order hold on the command, first-order hold on the sampled signals), taken as
+    /// `missing` steps of the one-period one, so the following `update` takes the last period as
+    /// usual. Nothing adapts over the gap (no measurement was there to adapt on). Does nothing
     /// when the law has no step pending (not started, just aligned).
-    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm);
+    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm, gap_v: f64);
 }
 
 /// The fraction `i / n` of the way from `then` to `now`.
@@ -86,13 +89,13 @@ pub(crate) fn interpolate(then: f64, now: f64, i: u32, n: u32) -> f64 {
 
 /// [`ControlLaw::bridge`] for a law whose every state follows the sampled signals: its own
 /// `update` and `applied` over each missing period, the position and the reference moving
-/// linearly from the last sample's (`from`: y, r [mm]) to this one's, `held_v` applied. The law
+/// linearly from the last sample's (`from`: y, r [mm]) to this one's, `gap_v` applied. The law
 /// keeps its adaptation off meanwhile.
-pub(crate) fn step_over_gap<L: ControlLaw>(law: &mut L, missing: u32, from: (f64, f64), y_mm: f64, r: &ReferenceMm, held_v: f64) {
+pub(crate) fn step_over_gap<L: ControlLaw>(law: &mut L, missing: u32, from: (f64, f64), y_mm: f64, r: &ReferenceMm, gap_v: f64) {
     let ((y_then, r_then), n) = (from, missing + 1);
     for i in 1..n {
         let between = ReferenceMm { position: interpolate(r_then, r.position, i, n), ..*r };
         law.update(interpolate(y_then, y_mm, i, n), &between);
-        law.applied(held_v, false);
+        law.applied(gap_v, false);
     }
 }

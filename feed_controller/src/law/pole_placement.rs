@@ -260,9 +260,9 @@ pub struct PolePlacement {
     eso_y_prev_mm: f64,
     u_prev_v: f64,
     u_prev_prev_v: f64,
-    /// After a gap: its length in periods (≥ 2; 1 without one) and the command that held for
-    /// the delay at its start, for the ESO's one step over it at the next `update`.
-    eso_gap: (u32, f64),
+    /// After a gap: its length in periods (≥ 2; 1 without one), for the ESO's correction at the
+    /// next `update`.
+    eso_gap: u32,
     pending: bool,
     estimate: Vector3<f64>,
     /// ESO estimates [v, a, d].
@@ -287,7 +287,7 @@ impl PolePlacement {
             eso_y_prev_mm: 0.0,
             u_prev_v: 0.0,
             u_prev_prev_v: 0.0,
-            eso_gap: (1, 0.0),
+            eso_gap: 1,
             pending: false,
             estimate: Vector3::zeros(),
             eso_estimate: Vector3::zeros(),
@@ -333,6 +333,16 @@ impl PolePlacement {
     /// compensation already cancels); it runs whichever observer the law uses.
     pub fn disturbance_estimate_v(&self) -> f64 {
         self.eso_estimate[2]
+    }
+
+    /// The position [mm] the ESO's model predicts at the next sample under the commands applied
+    /// (NaN before a command was applied to this sample): where a plan for the next period
+    /// assumes the axis will be.
+    pub fn predicted_position_mm(&self) -> f64 {
+        if !self.pending {
+            return f64::NAN;
+        }
+        self.design.eso.predict(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v).1
     }
 
     /// ∫(y − r) dt of the integral action [mm·s].
@@ -395,13 +405,17 @@ impl ControlLaw for PolePlacement {
                 + d.gamma_y0 * self.y_prev_mm
                 + d.gamma_y1 * y_mm;
             let held_d = self.eso_estimate[2];
-            let (n, u_before_v) = self.eso_gap;
-            let over_gap = n.checked_sub(2).and_then(|i| d.eso_over_gap.get(i as usize).copied().flatten());
+            // After a gap the ESO has predicted up to the last missing sample (`bridge`); the
+            // correction is the one its design for the whole gap's length calls for.
+            let over_gap = self.eso_gap.checked_sub(2).and_then(|i| d.eso_over_gap.get(i as usize).copied().flatten());
             self.eso_estimate = match over_gap {
-                Some(eso) => eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, u_before_v, y_mm),
+                Some(eso) => {
+                    let (predicted, predicted_y) = d.eso.predict(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v);
+                    predicted + eso.l * (y_mm - predicted_y)
+                }
                 None => d.eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v, y_mm),
             };
-            self.eso_gap = (1, 0.0);
+            self.eso_gap = 1;
             // Holding still within the dead band: the disturbance estimate stops, or the axis held
             // by static friction would see it ramp to breakaway and hunt (stick-slip) around r.
             let band = d.extensions.hold_deadband_mm;
@@ -444,27 +458,26 @@ impl ControlLaw for PolePlacement {
         self.y_valid = false;
     }
 
-    /// Over each missing period, with the held command (the first one still splits at δ between
-    /// the two last commands, as a normal step does):
+    /// Over each missing period, under `gap_v` (the first one still splits at δ between the two
+    /// last commands, as a normal step does):
     /// - the reduced-order observer, which takes the position as an input (first-order hold),
     ///   steps on the position interpolated between the two samples;
-    /// - the ESO, which carries its own model of the position, takes the whole gap as one step
-    ///   at the next `update`: its design for that interval ([`PolePlacementDesign::eso_over_gap`]),
-    ///   whose correction is the one the gap's length calls for. (Interpolated positions, which
-    ///   the held command did not produce, drove its disturbance estimate: 20 V command steps at
-    ///   10 % loss with the default 1500 rad/s poles; predicting over the gap and correcting once
-    ///   with the one-period gain left it ringing: 20 saturated cycles of 4,500.)
+    /// - the ESO, which carries its own model of the position, predicts up to the last missing
+    ///   sample and corrects once at the next `update` with the gain of its design for the whole
+    ///   gap ([`PolePlacementDesign::eso_over_gap`]), the correction the gap's length calls for.
+    ///   (Interpolated positions, which the drive's commands did not produce, drove its
+    ///   disturbance estimate: 20 V command steps at 10 % loss with the default 1500 rad/s poles;
+    ///   predicting over the gap and correcting with the one-period gain left it ringing: 20
+    ///   saturated cycles of 4,500.) Beyond the designed lengths it predicts every period.
     /// - the integral accumulates the interpolated `y − r` unless the held command saturates.
-    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm) {
-        if !self.pending || !y_mm.is_finite() || !r.position.is_finite() {
+    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm, gap_v: f64) {
+        if !self.pending || !y_mm.is_finite() || !r.position.is_finite() || !gap_v.is_finite() {
             return;
         }
         let d = &self.design;
         let (y_then, r_then, n) = (self.y_prev_mm, self.r_mm, missing + 1);
-        // One step over the gap where designed for its length; else predicted (below).
-        let over_gap = self.design.eso_over_gap.get(n as usize - 2).is_some_and(|e| e.is_some());
-        if over_gap {
-            self.eso_gap = (n, self.u_prev_prev_v);
+        if self.design.eso_over_gap.get(n as usize - 2).is_some_and(|e| e.is_some()) {
+            self.eso_gap = n;
         }
         let integrate = d.extensions.integral && !self.saturated && r_then.is_finite();
         let limit = d.extensions.integral_limit_v / d.k_i.abs().max(f64::MIN_POSITIVE);
@@ -475,17 +488,16 @@ impl ControlLaw for PolePlacement {
                 + d.gamma_u_prev * self.u_prev_prev_v
                 + d.gamma_y0 * self.y_prev_mm
                 + d.gamma_y1 * y_i;
-            if !over_gap {
-                let (eso, y_predicted) = d.eso.predict(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v);
-                self.eso_estimate = eso;
-                self.eso_y_prev_mm = y_predicted;
-            }
+            let (eso, y_predicted) = d.eso.predict(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v);
+            self.eso_estimate = eso;
+            self.eso_y_prev_mm = y_predicted;
             if integrate {
                 let r_i = interpolate(r_then, r.position, i, n);
                 self.integral_mm_s = (self.integral_mm_s + (y_i - r_i) * d.dt_s).clamp(-limit, limit);
             }
             self.y_prev_mm = y_i;
             self.u_prev_prev_v = self.u_prev_v;
+            self.u_prev_v = gap_v;
         }
     }
 

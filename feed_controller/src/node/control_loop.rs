@@ -204,7 +204,7 @@ impl Node {
         let out = self.supervisor.update(time_s, period_s, position_m);
         let compute_time_s = t0.elapsed().as_secs_f64();
         self.report_changes(&out);
-        let command = command(stamp, out.command_v);
+        let command = messages::drive_command(stamp, &out);
         self.out.publish_command(command.clone());
         let loop_latency_s = received.elapsed().as_secs_f64();
         let info = self.info(compute_time_s, loop_latency_s);

@@ -52,9 +52,9 @@ pub fn endpoints(shell: &mut NodeShell) -> Result<(Inputs, Outputs), EndpointErr
     Ok((inputs, outputs))
 }
 
-/// A command of `voltage` stamped `stamp`.
+/// A command of `voltage` stamped `stamp`, without a plan.
 pub fn command(stamp: Time, voltage: f64) -> DriveCommand {
-    DriveCommand { header: Header { stamp, frame_id: String::new() }, voltage }
+    DriveCommand { header: Header { stamp, frame_id: String::new() }, voltage, planned_voltage: Vec::new() }
 }
 
 impl Outputs {

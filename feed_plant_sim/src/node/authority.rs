@@ -33,6 +33,8 @@ pub enum Refusal {
     Late { age_ns: i64 },
     #[error("its stamp {stamp_ns} ns is not newer than the last applied command's ({last_ns} ns): reordered or duplicate")]
     Stale { stamp_ns: i64, last_ns: i64 },
+    #[error("planned_voltage holds {len} values; at most 1 (the next period's command)")]
+    PlanTooLong { len: usize },
 }
 
 /// Refused commands by kind (undecodable messages are counted by the caller's decoder path).
@@ -45,11 +47,12 @@ pub struct Refusals {
     pub late: u64,
     pub stale: u64,
     pub undecodable: u64,
+    pub plan_too_long: u64,
 }
 
 impl Refusals {
     pub fn total(&self) -> u64 {
-        self.non_finite + self.out_of_range + self.other_publisher + self.unknown_stamp + self.late + self.stale + self.undecodable
+        self.non_finite + self.out_of_range + self.other_publisher + self.unknown_stamp + self.late + self.stale + self.undecodable + self.plan_too_long
     }
 
     fn count(&mut self, r: &Refusal) {
@@ -60,6 +63,7 @@ impl Refusals {
             Refusal::UnknownStamp { .. } => self.unknown_stamp += 1,
             Refusal::Late { .. } => self.late += 1,
             Refusal::Stale { .. } => self.stale += 1,
+            Refusal::PlanTooLong { .. } => self.plan_too_long += 1,
         }
     }
 }
@@ -109,11 +113,12 @@ impl<W: Copy + Eq> CommandAuthority<W> {
         self.refusals.total()
     }
 
-    /// Decides on one command from `writer` stamped `stamp_ns`, received at `now_ns`;
+    /// Decides on one command from `writer` stamped `stamp_ns` with its plan for the next period
+    /// (`planned_v`, at most one value, each judged as the voltage is), received at `now_ns`;
     /// `published_ns` is when the plant published the sample with that stamp (None: not
     /// recently enough to remember it).
-    pub fn admit(&mut self, writer: W, stamp_ns: i64, voltage_v: f64, published_ns: Option<i64>, now_ns: i64) -> Result<Admitted, Refusal> {
-        let verdict = self.judge(writer, stamp_ns, voltage_v, published_ns, now_ns);
+    pub fn admit(&mut self, writer: W, stamp_ns: i64, voltage_v: f64, planned_v: &[f64], published_ns: Option<i64>, now_ns: i64) -> Result<Admitted, Refusal> {
+        let verdict = self.judge(writer, stamp_ns, voltage_v, planned_v, published_ns, now_ns);
         match &verdict {
             Ok(admitted) => {
                 self.commander = Some((writer, now_ns));
@@ -127,12 +132,17 @@ impl<W: Copy + Eq> CommandAuthority<W> {
         verdict
     }
 
-    fn judge(&mut self, writer: W, stamp_ns: i64, voltage_v: f64, published_ns: Option<i64>, now_ns: i64) -> Result<Admitted, Refusal> {
-        if !voltage_v.is_finite() {
-            return Err(Refusal::NonFiniteVoltage(voltage_v));
+    fn judge(&mut self, writer: W, stamp_ns: i64, voltage_v: f64, planned_v: &[f64], published_ns: Option<i64>, now_ns: i64) -> Result<Admitted, Refusal> {
+        for &v in std::iter::once(&voltage_v).chain(planned_v) {
+            if !v.is_finite() {
+                return Err(Refusal::NonFiniteVoltage(v));
+            }
+            if v.abs() > self.limit_v {
+                return Err(Refusal::OutOfRange { voltage_v: v, limit_v: self.limit_v });
+            }
         }
-        if voltage_v.abs() > self.limit_v {
-            return Err(Refusal::OutOfRange { voltage_v, limit_v: self.limit_v });
+        if planned_v.len() > 1 {
+            return Err(Refusal::PlanTooLong { len: planned_v.len() });
         }
         let admitted = match self.commander {
             Some((holder, _)) if holder == writer => Admitted::Same,
@@ -171,37 +181,47 @@ mod tests {
     #[test]
     fn absurd_and_non_finite_voltages_are_refused_and_counted() {
         let mut a = authority();
-        assert_eq!(a.admit(1, MS, 1e308, Some(0), 0), Err(Refusal::OutOfRange { voltage_v: 1e308, limit_v: 10.0 }));
-        assert_eq!(a.admit(1, MS, -10.5, Some(0), 0).unwrap_err().to_string(), "voltage -10.5 V is outside the drive's ±10 V");
-        assert!(matches!(a.admit(1, MS, f64::NAN, Some(0), 0), Err(Refusal::NonFiniteVoltage(_))));
-        assert_eq!(a.admit(1, MS, 10.0, Some(0), 0), Ok(Admitted::NewCommander), "the limit itself is a valid command");
+        assert_eq!(a.admit(1, MS, 1e308, &[], Some(0), 0), Err(Refusal::OutOfRange { voltage_v: 1e308, limit_v: 10.0 }));
+        assert_eq!(a.admit(1, MS, -10.5, &[], Some(0), 0).unwrap_err().to_string(), "voltage -10.5 V is outside the drive's ±10 V");
+        assert!(matches!(a.admit(1, MS, f64::NAN, &[], Some(0), 0), Err(Refusal::NonFiniteVoltage(_))));
+        assert_eq!(a.admit(1, MS, 10.0, &[], Some(0), 0), Ok(Admitted::NewCommander), "the limit itself is a valid command");
         assert_eq!(a.refusals(), Refusals { non_finite: 1, out_of_range: 2, ..Refusals::default() });
+    }
+
+    #[test]
+    fn a_plan_is_judged_as_the_command_is() {
+        let mut a = authority();
+        assert_eq!(a.admit(1, MS, 1.0, &[1e308], Some(0), 0), Err(Refusal::OutOfRange { voltage_v: 1e308, limit_v: 10.0 }));
+        assert!(matches!(a.admit(1, MS, 1.0, &[f64::NAN], Some(0), 0), Err(Refusal::NonFiniteVoltage(_))));
+        assert_eq!(a.admit(1, MS, 1.0, &[1.0, 2.0], Some(0), 0), Err(Refusal::PlanTooLong { len: 2 }));
+        assert_eq!(a.refusals(), Refusals { non_finite: 1, out_of_range: 1, plan_too_long: 1, ..Refusals::default() });
+        assert_eq!(a.admit(1, MS, 1.0, &[-10.0], Some(0), 0), Ok(Admitted::NewCommander));
     }
 
     #[test]
     fn only_answers_to_published_samples_in_stamp_order_are_applied() {
         let mut a = authority();
-        assert!(matches!(a.admit(1, 5 * MS, 1.0, None, 0), Err(Refusal::UnknownStamp { .. })));
-        assert_eq!(a.admit(1, 5 * MS, 1.0, Some(0), 0), Ok(Admitted::NewCommander));
-        assert_eq!(a.admit(1, 7 * MS, 1.0, Some(MS), MS), Ok(Admitted::Same));
+        assert!(matches!(a.admit(1, 5 * MS, 1.0, &[], None, 0), Err(Refusal::UnknownStamp { .. })));
+        assert_eq!(a.admit(1, 5 * MS, 1.0, &[], Some(0), 0), Ok(Admitted::NewCommander));
+        assert_eq!(a.admit(1, 7 * MS, 1.0, &[], Some(MS), MS), Ok(Admitted::Same));
         // Reordered: the answer to sample 6 arrives after the one to sample 7.
-        assert_eq!(a.admit(1, 6 * MS, 1.0, Some(2 * MS), 2 * MS), Err(Refusal::Stale { stamp_ns: 6 * MS, last_ns: 7 * MS }));
-        assert!(matches!(a.admit(1, 7 * MS, 1.0, Some(2 * MS), 2 * MS), Err(Refusal::Stale { .. })), "a duplicate is not applied twice");
-        assert_eq!(a.admit(1, 8 * MS, 1.0, Some(3 * MS), 3 * MS), Ok(Admitted::Same));
+        assert_eq!(a.admit(1, 6 * MS, 1.0, &[], Some(2 * MS), 2 * MS), Err(Refusal::Stale { stamp_ns: 6 * MS, last_ns: 7 * MS }));
+        assert!(matches!(a.admit(1, 7 * MS, 1.0, &[], Some(2 * MS), 2 * MS), Err(Refusal::Stale { .. })), "a duplicate is not applied twice");
+        assert_eq!(a.admit(1, 8 * MS, 1.0, &[], Some(3 * MS), 3 * MS), Ok(Admitted::Same));
         assert_eq!(a.refusals(), Refusals { unknown_stamp: 1, stale: 2, ..Refusals::default() });
     }
 
     #[test]
     fn a_second_publisher_is_refused_and_warned_once_until_the_holder_falls_silent() {
         let mut a = authority();
-        assert_eq!(a.admit(1, MS, 0.0, Some(0), 0), Ok(Admitted::NewCommander));
-        assert_eq!(a.admit(2, 2 * MS, 10.0, Some(MS), MS), Err(Refusal::OtherPublisher { first_time: true }));
-        assert_eq!(a.admit(2, 3 * MS, 10.0, Some(2 * MS), 2 * MS), Err(Refusal::OtherPublisher { first_time: false }));
-        assert_eq!(a.admit(1, 3 * MS, 0.0, Some(2 * MS), 2 * MS), Ok(Admitted::Same));
-        assert_eq!(a.admit(3, 4 * MS, 10.0, Some(3 * MS), 3 * MS), Err(Refusal::OtherPublisher { first_time: true }), "each intruder is named");
+        assert_eq!(a.admit(1, MS, 0.0, &[], Some(0), 0), Ok(Admitted::NewCommander));
+        assert_eq!(a.admit(2, 2 * MS, 10.0, &[], Some(MS), MS), Err(Refusal::OtherPublisher { first_time: true }));
+        assert_eq!(a.admit(2, 3 * MS, 10.0, &[], Some(2 * MS), 2 * MS), Err(Refusal::OtherPublisher { first_time: false }));
+        assert_eq!(a.admit(1, 3 * MS, 0.0, &[], Some(2 * MS), 2 * MS), Ok(Admitted::Same));
+        assert_eq!(a.admit(3, 4 * MS, 10.0, &[], Some(3 * MS), 3 * MS), Err(Refusal::OtherPublisher { first_time: true }), "each intruder is named");
         // The holder has been silent for longer than the takeover time: a restarted controller takes over.
-        assert_eq!(a.admit(2, 200 * MS, 1.0, Some(103 * MS), 103 * MS), Ok(Admitted::NewCommander));
-        assert_eq!(a.admit(1, 201 * MS, 0.0, Some(104 * MS), 104 * MS), Err(Refusal::OtherPublisher { first_time: true }));
+        assert_eq!(a.admit(2, 200 * MS, 1.0, &[], Some(103 * MS), 103 * MS), Ok(Admitted::NewCommander));
+        assert_eq!(a.admit(1, 201 * MS, 0.0, &[], Some(104 * MS), 104 * MS), Err(Refusal::OtherPublisher { first_time: true }));
         assert_eq!(a.refusals().other_publisher, 4);
         assert_eq!(a.refusals().total(), 4);
     }
@@ -209,11 +229,11 @@ mod tests {
     #[test]
     fn an_answer_arriving_after_the_takeover_time_is_refused_as_late() {
         let mut a = authority();
-        assert_eq!(a.admit(1, MS, 1.0, Some(MS), 2 * MS), Ok(Admitted::NewCommander));
+        assert_eq!(a.admit(1, MS, 1.0, &[], Some(MS), 2 * MS), Ok(Admitted::NewCommander));
         // The answer to sample 2 ms, in flight while the controller was stopped, arrives 0.76 s on.
-        assert_eq!(a.admit(1, 2 * MS, 2.5, Some(2 * MS), 762 * MS), Err(Refusal::Late { age_ns: 760 * MS }));
+        assert_eq!(a.admit(1, 2 * MS, 2.5, &[], Some(2 * MS), 762 * MS), Err(Refusal::Late { age_ns: 760 * MS }));
         // The controller's first answer after it, to a fresh sample, is applied.
-        assert_eq!(a.admit(1, 761 * MS, 0.0, Some(761 * MS), 763 * MS), Ok(Admitted::Same));
+        assert_eq!(a.admit(1, 761 * MS, 0.0, &[], Some(761 * MS), 763 * MS), Ok(Admitted::Same));
         assert_eq!(a.refusals(), Refusals { late: 1, ..Refusals::default() });
     }
 }

@@ -84,6 +84,7 @@ pub async fn run(
         cycles: 0,
         missed_cycles: 0,
         skipped_cycles: 0,
+        planned_cycles: 0,
         dropped_samples: 0,
         stalls: 0,
         jitter_s: None,
@@ -160,7 +161,8 @@ pub async fn run(
                             continue;
                         }
                         let now_ns = started.elapsed().as_nanos() as i64;
-                        match authority.admit(info.publisher_gid(), t_k, cmd.voltage, Some(now_ns), now_ns) {
+                        // (The plan is judged as the command is; lockstep waits for every answer, so never applies it.)
+                        match authority.admit(info.publisher_gid(), t_k, cmd.voltage, &cmd.planned_voltage, Some(now_ns), now_ns) {
                             Ok(_) if last => break 'run,
                             Ok(_) => {
                                 latency.record(sent.elapsed().as_nanos() as i64);

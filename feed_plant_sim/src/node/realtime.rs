@@ -107,6 +107,8 @@ pub struct LoopStats {
     pub timeouts: u64,
     /// Periods skipped after stalls longer than [`CATCH_UP_MAX_PERIODS`].
     pub skipped: u64,
+    /// Periods that applied the last command's plan (its successor did not come in time).
+    pub planned: u64,
     /// Samples the outbox had no room for.
     pub dropped_samples: u64,
     /// Late wake-ups of [`STALL_REPORT_PERIODS`] or more.
@@ -149,6 +151,10 @@ pub struct LoopCore {
     timed_out: bool,
     /// The command applied in the last cycle (held through a catch-up).
     held_v: f64,
+    /// The last fresh command's plan for the next period, until a period applies it (NaN: none
+    /// or used), and how long after its sample that command arrived (the plan acts as late).
+    plan_v: f64,
+    plan_delay_s: f64,
     /// Each period's applied command and its delay, when asked for (`delay_trace_file`): room
     /// for the whole run is made at the start, so recording allocates nothing.
     timing: Vec<AppliedCommand>,
@@ -171,6 +177,8 @@ impl LoopCore {
             flowing: false,
             timed_out: false,
             held_v: 0.0,
+            plan_v: f64::NAN,
+            plan_delay_s: 0.0,
             timing: Vec::new(),
         }
     }
@@ -204,7 +212,8 @@ impl LoopCore {
     }
 
     /// One period: the latest command (a new one acting from its arrival if that was after the
-    /// sample, 0 V after the timeout), one plant step.
+    /// sample; when none came, the last one's plan for this period, acting as late after the
+    /// sample as that one did, then held; 0 V after the timeout), one plant step.
     pub fn step(&mut self, command: Option<Command>, now_ns: i64, events: &mut impl FnMut(LoopEvent)) {
         // A command this period applies for the first time.
         let fresh = command.is_some_and(|c| c.seq != self.last_seq);
@@ -231,21 +240,39 @@ impl LoopCore {
             self.stats.timeouts += 1;
             events(LoopEvent::TimedOut { silent_s: silent_ns as f64 * 1e-9 });
         }
-        let (u, delay_s, lag) = match command {
+        let (u, delay_s, lag, planned) = match command {
             // A new command acts from its arrival, the previous one holding until then: the answer
             // to this sample, and as well a late answer to an earlier one that came in after this
             // sample was taken (with jitter, the answer to sample k may arrive after sample k+1:
             // applied from k+1's instant it would act before it existed). One that arrived before
             // this sample, a held one and the timeout's 0 V act from the sample on.
+            // When no new command came, the last one's plan for the period after its own: its
+            // successor was lost (or its sample was), and holding the command would miss a
+            // period's change of the law's feed-forward and friction compensation.
             Some(c) if !self.timed_out => {
-                let delay_ns = if fresh { (c.received_ns - self.sampled_ns).max(0) } else { 0 };
                 let lag = (self.last_stamp_ns - c.stamp_ns) / self.period_ns.max(1);
-                (c.voltage_v, delay_ns as f64 * 1e-9, i32::try_from(lag.max(0)).unwrap_or(i32::MAX))
+                let lag = i32::try_from(lag.max(0)).unwrap_or(i32::MAX);
+                if fresh {
+                    let delay_s = (c.received_ns - self.sampled_ns).max(0) as f64 * 1e-9;
+                    // A late answer's plan is for a period that has begun without it.
+                    let plan_v = if lag == 0 { c.planned_v } else { f64::NAN };
+                    (self.plan_v, self.plan_delay_s) = (plan_v, delay_s);
+                    (c.voltage_v, delay_s, lag, false)
+                } else if lag == 1 && self.plan_v.is_finite() {
+                    self.stats.planned += 1;
+                    (std::mem::replace(&mut self.plan_v, f64::NAN), self.plan_delay_s, lag, true)
+                } else {
+                    self.plan_v = f64::NAN;
+                    (self.held_v, 0.0, lag, false)
+                }
             }
-            _ => (0.0, 0.0, -1),
+            _ => {
+                self.plan_v = f64::NAN;
+                (0.0, 0.0, -1, false)
+            }
         };
         if self.timing.len() < self.timing.capacity() {
-            self.timing.push(AppliedCommand { lag, delay_s });
+            self.timing.push(AppliedCommand { lag, delay_s, planned });
         }
         self.held_v = u;
         self.stats.plant_time_s = self.plant.step_with_delay(u, delay_s).time_s;
@@ -463,9 +490,10 @@ async fn receive(
             Ok((cmd, info)) => {
                 let stamp_ns = cmd.header.stamp.to_nanos();
                 let sent_ns = shared.ring.published_at(stamp_ns);
-                match authority.admit(info.publisher_gid(), stamp_ns, cmd.voltage, sent_ns, received_ns) {
+                match authority.admit(info.publisher_gid(), stamp_ns, cmd.voltage, &cmd.planned_voltage, sent_ns, received_ns) {
                     Ok(admitted) => {
-                        shared.slot.write(stamp_ns, cmd.voltage, received_ns);
+                        let planned_v = cmd.planned_voltage.first().copied().unwrap_or(f64::NAN);
+                        shared.slot.write(stamp_ns, cmd.voltage, planned_v, received_ns);
                         if let Some(t) = shared.loop_thread.get() {
                             t.unpark();
                         }
@@ -507,6 +535,7 @@ fn run_stats(rate_hz: f64, loop_stats: &LoopStats, shared: &Shared, wall_s: f64)
         cycles: loop_stats.cycles,
         missed_cycles: loop_stats.missed,
         skipped_cycles: loop_stats.skipped,
+        planned_cycles: loop_stats.planned,
         stalls: loop_stats.stalls,
         dropped_samples: loop_stats.dropped_samples,
         jitter_s: loop_stats.jitter,

@@ -17,6 +17,9 @@ pub struct Command {
     /// `header.stamp` in ns: the stamp of the sample it answers.
     pub stamp_ns: i64,
     pub voltage_v: f64,
+    /// The command planned for the next period [V], NaN for none: applied when that period's
+    /// answer does not come.
+    pub planned_v: f64,
     /// Monotonic receipt time ([`feed_ros::scheduling::monotonic_ns`]).
     pub received_ns: i64,
 }
@@ -28,6 +31,7 @@ pub struct CommandSlot {
     version: AtomicU64,
     stamp_ns: AtomicI64,
     voltage_bits: AtomicU64,
+    planned_bits: AtomicU64,
     received_ns: AtomicI64,
 }
 
@@ -37,12 +41,13 @@ impl CommandSlot {
     }
 
     /// Stores a command. Must only be called from one thread at a time.
-    pub fn write(&self, stamp_ns: i64, voltage_v: f64, received_ns: i64) {
+    pub fn write(&self, stamp_ns: i64, voltage_v: f64, planned_v: f64, received_ns: i64) {
         let v = self.version.load(Ordering::Relaxed);
         self.version.store(v + 1, Ordering::Relaxed);
         fence(Ordering::Release);
         self.stamp_ns.store(stamp_ns, Ordering::Relaxed);
         self.voltage_bits.store(voltage_v.to_bits(), Ordering::Relaxed);
+        self.planned_bits.store(planned_v.to_bits(), Ordering::Relaxed);
         self.received_ns.store(received_ns, Ordering::Relaxed);
         self.version.store(v + 2, Ordering::Release);
     }
@@ -57,10 +62,11 @@ impl CommandSlot {
             }
             let stamp_ns = self.stamp_ns.load(Ordering::Relaxed);
             let voltage_v = f64::from_bits(self.voltage_bits.load(Ordering::Relaxed));
+            let planned_v = f64::from_bits(self.planned_bits.load(Ordering::Relaxed));
             let received_ns = self.received_ns.load(Ordering::Relaxed);
             fence(Ordering::Acquire);
             if self.version.load(Ordering::Relaxed) == before {
-                return (before > 0).then_some(Command { seq: before / 2, stamp_ns, voltage_v, received_ns });
+                return (before > 0).then_some(Command { seq: before / 2, stamp_ns, voltage_v, planned_v, received_ns });
             }
         }
     }
@@ -197,9 +203,9 @@ mod tests {
     fn slot_starts_empty_and_keeps_the_latest() {
         let s = CommandSlot::new();
         assert_eq!(s.read(), None);
-        s.write(10, 1.5, 100);
-        s.write(20, -2.0, 200);
-        assert_eq!(s.read(), Some(Command { seq: 2, stamp_ns: 20, voltage_v: -2.0, received_ns: 200 }));
+        s.write(10, 1.5, f64::NAN, 100);
+        s.write(20, -2.0, -2.5, 200);
+        assert_eq!(s.read(), Some(Command { seq: 2, stamp_ns: 20, voltage_v: -2.0, planned_v: -2.5, received_ns: 200 }));
     }
 
     #[test]
@@ -208,13 +214,14 @@ mod tests {
         let w = Arc::clone(&s);
         let writer = std::thread::spawn(move || {
             for i in 1..=200_000i64 {
-                w.write(i, i as f64, -i);
+                w.write(i, i as f64, 2.0 * i as f64, -i);
             }
         });
         let mut last = 0;
         while last < 200_000 {
             if let Some(c) = s.read() {
                 assert_eq!(c.voltage_v, c.stamp_ns as f64);
+                assert_eq!(c.planned_v, 2.0 * c.stamp_ns as f64);
                 assert_eq!(c.received_ns, -c.stamp_ns);
                 assert_eq!(c.seq as i64, c.stamp_ns);
                 assert!(c.stamp_ns >= last);

@@ -111,6 +111,9 @@ pub struct RunStats {
     /// realtime: periods skipped (not stepped, not published) after stalls longer than the bounded
     /// catch-up (`realtime::CATCH_UP_MAX_PERIODS`).
     pub skipped_cycles: u64,
+    /// realtime: periods that applied the last command's plan for them (`planned_voltage`: its
+    /// successor did not come in time).
+    pub planned_cycles: u64,
     /// realtime: samples not published because the publishing thread was 256 behind.
     pub dropped_samples: u64,
     /// realtime: late wake-ups of `realtime::STALL_REPORT_PERIODS` (10) periods or more.
@@ -148,13 +151,14 @@ impl RunStats {
             None => "n/a".to_string(),
         };
         format!(
-            "{} stats: {} cycles ({:.3} s plant time, {:.0} steps/s), {} missed, {} skipped, jitter {}, latency {}, \
+            "{} stats: {} cycles ({:.3} s plant time, {:.0} steps/s), {} missed, {} on the plan, {} skipped, jitter {}, latency {}, \
              {} commands received, {} refused ({:?}), {} timeouts, {} resends",
             self.mode,
             self.cycles,
             self.plant_time_s,
             self.steps_per_s,
             self.missed_cycles,
+            self.planned_cycles,
             self.skipped_cycles,
             us(self.jitter_s),
             us(self.latency_s),
@@ -222,6 +226,7 @@ mod tests {
             cycles: 3,
             missed_cycles: 0,
             skipped_cycles: 0,
+            planned_cycles: 0,
             dropped_samples: 0,
             stalls: 0,
             jitter_s: None,

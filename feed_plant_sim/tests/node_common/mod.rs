@@ -141,7 +141,7 @@ impl Peer {
     }
 
     pub fn send(&self, stamp: Time, voltage: f64) {
-        self.command.publish(DriveCommand { header: Header { stamp, frame_id: String::new() }, voltage }).unwrap();
+        self.command.publish(DriveCommand { header: Header { stamp, frame_id: String::new() }, voltage, ..Default::default() }).unwrap();
     }
 }
 

@@ -634,15 +634,15 @@ impl ControlLaw for MracRd3 {
     }
 
     /// The reference model, the regressor filters and the derivative filter step over each
-    /// missing period (position and reference interpolated, the u-filter on the held command);
-    /// θ does not adapt over the gap.
-    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm) {
-        if !self.primed || self.pending_align.is_some() || !y_mm.is_finite() || !r.position.is_finite() {
+    /// missing period (position and reference interpolated, the u-filter on `gap_v`); θ does not
+    /// adapt over the gap.
+    fn bridge(&mut self, missing: u32, y_mm: f64, r: &ReferenceMm, gap_v: f64) {
+        if !self.primed || self.pending_align.is_some() || !y_mm.is_finite() || !r.position.is_finite() || !gap_v.is_finite() {
             return;
         }
-        let (from, u, adapting) = ((self.y_mm, self.r_mm), self.last_applied_v, self.adaptation_enabled);
+        let (from, adapting) = ((self.y_mm, self.r_mm), self.adaptation_enabled);
         self.adaptation_enabled = false;
-        step_over_gap(self, missing, from, y_mm, r, u);
+        step_over_gap(self, missing, from, y_mm, r, gap_v);
         self.adaptation_enabled = adapting;
     }
 }
