@@ -70,7 +70,7 @@ fn write_bag(dir: &Path, ns: &str) {
             let js = JointState { header: Header { stamp, frame_id: String::new() }, name: vec!["feed_joint".into()], position: vec![s.position], ..Default::default() };
             writer.write(joint, log_ns, &to_cdr(&js)).unwrap();
         }
-        let cmd = DriveCommand { header: Header { stamp, frame_id: String::new() }, voltage: s.command };
+        let cmd = DriveCommand { header: Header { stamp, frame_id: String::new() }, voltage: s.command, ..Default::default() };
         writer.write(command, log_ns + LATENCY_NS, &to_cdr(&cmd)).unwrap();
         writer.write(state, log_ns + LATENCY_NS + 1_000, &to_cdr(&s)).unwrap();
     }
@@ -188,4 +188,32 @@ fn the_bin_prints_json_and_writes_plot_and_json_files() {
     let missing = Command::new(env!("CARGO_BIN_EXE_feed_report")).arg(out.join("no-such-bag")).output().unwrap();
     assert!(!missing.status.success());
     assert!(String::from_utf8_lossy(&missing.stderr).contains("no-such-bag"));
+}
+
+/// The bags under `bags/samples`, which bags/README.md tells users to read, decode with the
+/// current messages: they had gone stale once, unnoticed, when `ControllerState` grew (remake
+/// them with the `feed_sim` commands in bags/README.md when a message changes).
+#[test]
+fn the_sample_bags_read_with_the_current_messages() {
+    for (name, controller) in [("pole_placement_sine", "pole_placement"), ("mrac_paper_sine", "mrac")] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../bags/samples").join(name);
+        let run = series_from_bag(&path, None, 10.0).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(run.series.len(), 20_000, "{name}");
+        assert_eq!(run.controller, controller, "{name}");
+        assert_eq!(run.matched_commands, 20_000, "{name}");
+    }
+}
+
+/// A command recorded before `planned_voltage` existed (header and voltage only) still reads.
+#[test]
+fn a_command_without_a_plan_reads() {
+    #[derive(serde::Serialize)]
+    struct OldDriveCommand {
+        header: Header,
+        voltage: f64,
+    }
+    let old = to_cdr(&OldDriveCommand { header: Header { stamp: Time { sec: 3, nanosec: 4 }, frame_id: String::new() }, voltage: 1.0 });
+    let header: Header = feed_msgs::from_cdr(&old).unwrap();
+    assert_eq!(header.stamp, Time { sec: 3, nanosec: 4 });
+    assert!(feed_msgs::from_cdr::<DriveCommand>(&old).is_err(), "the new layout needs the plan's length");
 }

@@ -71,7 +71,7 @@ rosbag2_bagfile_information:
               sec: 9223372036
               nsec: 854775807
             avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_e114db76cb783cf79e41ebe27faf82d4d65ae7137b7f4c28927df1f0f6fc76c9
+        type_description_hash: RIHS01_e09c2b26fb8acd61064bbf56f2adac248a4c629ee155e2a08f9a66a14297d714
       message_count: 20000
     - topic_metadata:
         name: /feed/controller_state
@@ -93,7 +93,7 @@ rosbag2_bagfile_information:
               sec: 9223372036
               nsec: 854775807
             avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_d24f47462db24dd1cdd468d8c14080600e2f7ceecbc8e2c53189e5cd91d864df
+        type_description_hash: RIHS01_8c21946847eece533c6e742f27d611eb46d603547f6bb58f475e9dd5892828bf
       message_count: 20000
     - topic_metadata:
         name: /clock
@@ -101,7 +101,7 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles:
           - history: keep_last
-            depth: 10
+            depth: 1
             reliability: reliable
             durability: volatile
             deadline:
