@@ -8,11 +8,13 @@
 # error over the last WINDOW_S, time at the command limit). Prints the table for the README.
 #
 #   tests/faults.sh [--seconds S] [--quick] [--check] [--cases "base loss1 loss5 loss10 delay2 jitter2 linkdown"]
+#                   [--params-file FILE]...   (overlays on paper.yaml, for every node, e.g. precision.yaml)
 #
 # --check (tests/run.sh): fail unless every case ran to its end with the loop closed throughout:
 # the plant stepped every cycle, the controller's states cover the run (also after the link came
-# back), and the relay dropped about the asked fraction. The tracking figures are printed, not
-# asserted: on a shared 2-core machine a descheduled moment moves a peak more than a fault does.
+# back), the relay dropped about the asked fraction, and under loss the drive applied planned
+# commands. The tracking figures are printed, not asserted: on a shared 2-core machine a
+# descheduled moment moves a peak more than a fault does.
 #
 # Root is needed (namespaces, TUN); every case is bounded in time, runs on a private domain in
 # private namespaces, and the namespaces and the relay are removed on exit, also on failure.
@@ -23,13 +25,15 @@ bin=${FEED_BIN_DIR:-$root/target/release}
 seconds=8
 check=""
 cases="base loss1 loss5 loss10 delay2 jitter2 linkdown"
+params=(--ros-args --params-file "$root/launch_scripts/params/paper.yaml")
 while [ $# -gt 0 ]; do
     case "$1" in
         --seconds) seconds=$2; shift 2 ;;
         --quick) seconds=5; shift ;;
         --check) check=1; shift ;;
         --cases) cases=$2; shift 2 ;;
-        *) echo "usage: $0 [--seconds S] [--quick] [--cases LIST]" >&2; exit 2 ;;
+        --params-file) params+=(--params-file "$(realpath "$2")"); shift 2 ;;
+        *) echo "usage: $0 [--seconds S] [--quick] [--check] [--cases LIST] [--params-file FILE]..." >&2; exit 2 ;;
     esac
 done
 for exe in feed_plant_sim feed_controller feed_recorder feed_report; do
@@ -92,7 +96,6 @@ veth_up() {
     link_config "$ns_b" "${tag}b" 10.77.0.2
 }
 
-params=(--ros-args --params-file "$root/launch_scripts/params/paper.yaml")
 sine=(-p reference.waveform:=sine -p reference.amplitude:=0.05 -p reference.frequency:=2.0)
 
 # one run: controller + recorder on the controller side, the plant for $seconds on the plant side
@@ -153,7 +156,7 @@ sat, peak = cmd.get("saturated_time_s"), cmd.get("peak")
 peak = "n/a" if peak is None else f"{peak:.2f} V"
 sat = "n/a" if sat is None else f"{sat * 1e3:.0f} ms"
 print(f"| {label} | {mm(te.get('peak_last_2s'))} | {mm(whole)} | {peak} | {sat} | "
-      f"{p.get('missed_cycles', 'n/a')} | {x.get('dropped', '-')} | {x.get('reordered', '-')} |")
+      f"{p.get('missed_cycles', 'n/a')} | {p.get('planned_cycles', 'n/a')} | {x.get('dropped', '-')} | {x.get('reordered', '-')} |")
 if check:
     bad = []
     if p.get("cycles") != round(seconds * 1000):
@@ -170,14 +173,18 @@ if check:
     sent = x.get("a_to_b", 0) + x.get("b_to_a", 0)
     if loss > 0 and not (0.5 * loss <= x.get("dropped", 0) / max(sent, 1) <= 1.5 * loss):
         bad.append(f"the relay dropped {x.get('dropped')} of {sent} packets, asked {loss}")
+    # Lost samples and commands leave periods without an answer: the drive applies the plan the
+    # last command carried over DDS for them.
+    if loss > 0 and not p.get("planned_cycles", 0) > 0:
+        bad.append(f"the plant applied no planned command in {p.get('missed_cycles')} missed cycles")
     if bad:
         with open(failures, "a") as f:
             f.write(f"{label}: " + "; ".join(bad) + "\n")
 EOF
 }
 
-echo "| case | peak tracking error, last ${window_s} s | peak tracking error, whole run | peak command | saturated | plant missed cycles | packets dropped | packets reordered |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| case | peak tracking error, last ${window_s} s | peak tracking error, whole run | peak command | saturated | plant missed cycles | of them on the plan | packets dropped | packets reordered |"
+echo "|---|---|---|---|---|---|---|---|---|"
 # The link-down case runs 8 s at least, so its last-2-s window starts after the loop is back
 # (in 5 s the link came up at 3.25 s, and the window, from 3 s, measured the outage again).
 run_seconds=$seconds

@@ -8,9 +8,10 @@
 //! once; the command reaches the plant after its own transport delay; at each period the plant
 //! applies the newest-stamped command that has arrived (an older stamp is refused, as its
 //! authority does) — from its arrival instant when that was after the sample, otherwise from the
-//! sample instant — and when nothing new came, the last command's plan for the next period (from
-//! the instant after the sample that the last command took to arrive), then holds that
-//! (feed_plant_sim's real-time loop).
+//! sample instant; a command a period late brings its plan for this period instead — and when
+//! nothing new came, the last command's plan for the next period (from the instant after the
+//! sample that the last command took to arrive), then holds that (feed_plant_sim's real-time
+//! loop).
 
 use feed_controller::params::{ControllerConfig, PARAMS};
 use feed_controller::reference::ReferenceProfile;
@@ -174,13 +175,18 @@ fn run(cfg: &ControllerConfig, seconds: f64, net: &mut impl Network) -> Run {
             }
             if newest.is_none_or(|s| j > s) {
                 newest = Some(j);
-                fresh = Some((v, planned, (arrival - t).max(0.0)));
+                fresh = Some((j, v, planned, (arrival - t).max(0.0)));
             }
             false
         });
         let (u, from) = match fresh {
-            Some((v, planned, delay)) => {
-                plan = Some(planned).filter(|p| p.is_finite());
+            // The answer to the previous sample, a period late: its plan is this period's.
+            Some((j, _, planned, delay)) if j + 1 == k && planned.is_finite() => {
+                plan = None;
+                (planned, delay)
+            }
+            Some((j, v, planned, delay)) => {
+                plan = Some(planned).filter(|p| p.is_finite() && j == k);
                 last_delay = delay;
                 (v, delay)
             }
@@ -343,4 +349,22 @@ fn the_planned_command_covers_lost_commands() {
     held.push(("planned_command", Value::Bool(false)));
     let held = run(&config(&held), 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
     assert!(held.saturated > 100, "{held:?}");
+}
+
+/// precision.yaml's gains leave little room for an uncompensated delay: 0.6 ms from the sample to
+/// the drive applying the answer (0.3 ms each way) and its loop saturates (1,327 cycles in 5 s);
+/// with `delay_compensation_s` at that delay it tracks within 0.04 mm. A delay of a period or
+/// more (the answer missing its period) it does not survive either way, plan or not (README,
+/// Reliability): on such a network the paper's design, or gains made for the delay, apply.
+#[test]
+fn precision_yaml_needs_its_delay_compensated() {
+    let net = || Jitter { delay_s: 0.3e-3, jitter_s: 0.0, rng: Rng(5) };
+    let uncompensated = run(&config(&precision()), 5.0, &mut net());
+    let mut compensated = precision();
+    compensated.push(("delay_compensation_s", Value::Double(0.6e-3)));
+    let compensated = run(&config(&compensated), 5.0, &mut net());
+    eprintln!("0.6 ms: uncompensated {uncompensated:?}\n  compensated {compensated:?}");
+    assert!(uncompensated.saturated > 100, "{uncompensated:?}");
+    assert_eq!(compensated.saturated, 0, "{compensated:?}");
+    assert!(compensated.peak_error_mm < 0.05, "{compensated:?}");
 }

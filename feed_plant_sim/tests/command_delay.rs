@@ -163,3 +163,33 @@ fn the_realtime_loop_applies_a_commands_plan_when_its_successor_does_not_come() 
     let held = held.step(2.0).position_m;
     assert!(!close(held, expected.position_m), "{held} vs {}", expected.position_m);
 }
+
+#[cfg(feature = "node")]
+#[test]
+fn an_answer_a_period_late_brings_its_plan_for_the_period_it_arrives_in() {
+    use feed_plant_sim::node::realtime::LoopCore;
+    use feed_plant_sim::node::slot::{CommandSlot, Outbox, SampleRing};
+
+    const PERIOD_NS: i64 = 1_000_000;
+    let (slot, ring, outbox) = (CommandSlot::new(), SampleRing::new(), Outbox::new());
+    let mut core = LoopCore::new(linear(1000.0, 0.0), PERIOD_NS, 0);
+    let mut reference = linear(1000.0, 0.0);
+    let mut events = |_| {};
+    // Sample 0 answered in time (2 V, no plan); the answer to sample 1 (-1 V, planned 0.5 V
+    // for period 2) arrives 0.3 ms after sample 2: period 2 applies the plan from then on.
+    core.hand_over(0, &ring, &outbox, 0, &mut events);
+    slot.write(0, 2.0, f64::NAN, 100_000);
+    core.step(slot.read(), 200_000, &mut events);
+    reference.step_with_delay(2.0, 1e-4);
+    core.hand_over(PERIOD_NS, &ring, &outbox, PERIOD_NS, &mut events);
+    core.step(slot.read(), PERIOD_NS + 900_000, &mut events);
+    reference.step(2.0);
+    core.hand_over(2 * PERIOD_NS, &ring, &outbox, 2 * PERIOD_NS, &mut events);
+    slot.write(PERIOD_NS, -1.0, 0.5, 2 * PERIOD_NS + 300_000);
+    core.step(slot.read(), 2 * PERIOD_NS + 900_000, &mut events);
+    let expected = reference.step_with_delay(0.5, 3e-4);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
+    let got = core.plant().state().position_m;
+    assert!(close(got, expected.position_m), "{got} vs {}", expected.position_m);
+    assert_eq!(core.stats().planned, 1);
+}

@@ -11,6 +11,8 @@
 # the compensation keeping its own nominal settings), checked by feed_sim/tests/precision.rs:
 #   pole placement r − y:  no friction 0.002 mm, ×0.5 0.027, ×1 0.027, ×2 0.032 mm
 #   MRAC (least squares) y − ym:  no friction 0.005 mm, ×0.5…×2 ≤ 0.041 mm (the README's table)
+# Over a network, set delay_compensation_s to the delay from the sample to the drive applying
+# its answer: 0.6 ms uncompensated and this loop saturates; a period or more it does not survive.
 /**/feed_controller:
   ros__parameters:
     controller: pole_placement

@@ -96,7 +96,8 @@ CASES = {
     "ReferenceProfile": ReferenceProfile(
         header=header("drill"), waveform="sine", amplitude=0.05, frequency=2.0, offset=-0.0125,
         phase=math.pi / 3, duration=1.5),
-    "DriveCommand": DriveCommand(header=header("a"), voltage=-3.25e-3),
+    "DriveCommand": DriveCommand(header=header("a"), voltage=-3.25e-3, planned_voltage=[-3.5e-3]),
+    "DriveCommand, no plan": DriveCommand(header=header("a"), voltage=1.0),
     "ControllerState": ControllerState(
         header=header("feed"), controller="mrac", mrac_structure="relative_degree_3",
         reference=0.031, reference_velocity=-0.2, position=0.0309, velocity_estimate=-0.19,

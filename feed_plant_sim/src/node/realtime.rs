@@ -212,8 +212,9 @@ impl LoopCore {
     }
 
     /// One period: the latest command (a new one acting from its arrival if that was after the
-    /// sample; when none came, the last one's plan for this period, acting as late after the
-    /// sample as that one did, then held; 0 V after the timeout), one plant step.
+    /// sample, or its plan if it answers the previous sample; when none came, the last one's plan
+    /// for this period, acting as late after the sample as that one did, then held; 0 V after
+    /// the timeout), one plant step.
     pub fn step(&mut self, command: Option<Command>, now_ns: i64, events: &mut impl FnMut(LoopEvent)) {
         // A command this period applies for the first time.
         let fresh = command.is_some_and(|c| c.seq != self.last_seq);
@@ -248,13 +249,21 @@ impl LoopCore {
             // this sample, a held one and the timeout's 0 V act from the sample on.
             // When no new command came, the last one's plan for the period after its own: its
             // successor was lost (or its sample was), and holding the command would miss a
-            // period's change of the law's feed-forward and friction compensation.
+            // period's change of the law's feed-forward and friction compensation. Likewise a
+            // plan comes before its command when that command came a period late.
             Some(c) if !self.timed_out => {
                 let lag = (self.last_stamp_ns - c.stamp_ns) / self.period_ns.max(1);
                 let lag = i32::try_from(lag.max(0)).unwrap_or(i32::MAX);
-                if fresh {
+                if fresh && lag == 1 && c.planned_v.is_finite() {
+                    // The answer to the previous sample, late: its plan is this period's command
+                    // (the command itself was the last period's).
                     let delay_s = (c.received_ns - self.sampled_ns).max(0) as f64 * 1e-9;
-                    // A late answer's plan is for a period that has begun without it.
+                    self.plan_v = f64::NAN;
+                    self.stats.planned += 1;
+                    (c.planned_v, delay_s, lag, true)
+                } else if fresh {
+                    let delay_s = (c.received_ns - self.sampled_ns).max(0) as f64 * 1e-9;
+                    // A plan is for the period after its command's own.
                     let plan_v = if lag == 0 { c.planned_v } else { f64::NAN };
                     (self.plan_v, self.plan_delay_s) = (plan_v, delay_s);
                     (c.voltage_v, delay_s, lag, false)
