@@ -84,39 +84,83 @@ fn a_per_step_delay_equals_the_configured_one() {
     }
 }
 
-/// The real-time loop (issue 13): a command acts from its arrival when it came after the sample,
-/// whichever sample it answers. With 2 ± 1 ms of jitter the answer to sample k often arrives after
-/// sample k+1 was taken; it used to act from k+1's instant, before it existed.
+/// The real-time loop's core driven by hand, period by period (1 kHz, no friction).
 #[cfg(feature = "node")]
-#[test]
-fn the_realtime_loop_applies_a_late_answer_from_its_arrival_not_from_the_sample() {
+mod realtime_loop {
     use feed_plant_sim::node::realtime::LoopCore;
     use feed_plant_sim::node::slot::{CommandSlot, Outbox, SampleRing};
 
-    const PERIOD_NS: i64 = 1_000_000;
-    let (slot, ring, outbox) = (CommandSlot::new(), SampleRing::new(), Outbox::new());
-    let mut core = LoopCore::new(linear(1000.0, 0.0), PERIOD_NS, 0);
-    let mut reference = linear(1000.0, 0.0);
-    let mut events = |_| {};
-    // Sample 0 answered in time (from its arrival, 0.1 ms after it), sample 1 not answered yet:
-    // the answer to sample 0 holds over period 1, then a late answer to sample 1 arrives 0.3 ms
-    // after sample 2 was taken and a third period holds it.
-    core.hand_over(0, &ring, &outbox, 0, &mut events);
-    slot.write(0, 2.0, f64::NAN, 100_000);
-    core.step(slot.read(), 200_000, &mut events);
+    pub const PERIOD_NS: i64 = 1_000_000;
+
+    pub struct Drive {
+        slot: CommandSlot,
+        ring: SampleRing,
+        outbox: Outbox,
+        pub core: LoopCore,
+    }
+
+    impl Drive {
+        pub fn new() -> Drive {
+            let (slot, ring, outbox) = (CommandSlot::new(), SampleRing::new(), Outbox::new());
+            Drive { slot, ring, outbox, core: LoopCore::new(super::linear(1000.0, 0.0), PERIOD_NS, 0) }
+        }
+        /// Sample `k` is taken and handed over at its instant.
+        pub fn sample(&mut self, k: i64) {
+            self.core.hand_over(k * PERIOD_NS, &self.ring, &self.outbox, k * PERIOD_NS, &mut |_| {});
+        }
+        /// The answer to sample `k` arrives at `at_ns`.
+        pub fn answer(&self, k: i64, voltage_v: f64, planned_v: f64, at_ns: i64) {
+            self.slot.write(k * PERIOD_NS, voltage_v, planned_v, at_ns);
+        }
+        /// Period `k` steps (at 0.9 of it, when the loop stops waiting for its answer).
+        pub fn step(&mut self, k: i64) {
+            self.core.step(self.slot.read(), k * PERIOD_NS + 900_000, &mut |_| {});
+        }
+        pub fn position_m(&self) -> f64 {
+            self.core.plant().state().position_m
+        }
+    }
+
+    /// Equal to rounding (the delays come as integer ns).
+    pub fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * b.abs().max(1e-300)
+    }
+}
+
+/// The real-time loop (issue 13): a command acts from its arrival when it came after the sample,
+/// whichever sample it answers. With 2 ± 1 ms of jitter the answer to sample k often arrives after
+/// sample k+1 was taken; it used to act from k+1's instant, before it existed.
+/// Sample 0 answered in time (2 V from its arrival, 0.1 ms after it, no plan), sample 1 not yet:
+/// the answer to sample 0 holds over period 1, then the answer to sample 1 (−1 V, `planned_v`
+/// for period 2) arrives 0.3 ms after sample 2 was taken, and period 2 steps. Returns the drive and
+/// a plant that took the same first two periods.
+#[cfg(feature = "node")]
+fn a_late_answer_to_sample_1(planned_v: f64) -> (realtime_loop::Drive, Plant) {
+    use realtime_loop::{Drive, PERIOD_NS};
+    let (mut drive, mut reference) = (Drive::new(), linear(1000.0, 0.0));
+    drive.sample(0);
+    drive.answer(0, 2.0, f64::NAN, 100_000);
+    drive.step(0);
     reference.step_with_delay(2.0, 1e-4);
-    core.hand_over(PERIOD_NS, &ring, &outbox, PERIOD_NS, &mut events);
-    core.step(slot.read(), PERIOD_NS + 900_000, &mut events);
+    drive.sample(1);
+    drive.step(1);
     reference.step(2.0);
-    core.hand_over(2 * PERIOD_NS, &ring, &outbox, 2 * PERIOD_NS, &mut events);
-    slot.write(PERIOD_NS, -1.0, f64::NAN, 2 * PERIOD_NS + 300_000);
-    core.step(slot.read(), 2 * PERIOD_NS + 900_000, &mut events);
+    drive.sample(2);
+    drive.answer(1, -1.0, planned_v, 2 * PERIOD_NS + 300_000);
+    drive.step(2);
+    (drive, reference)
+}
+
+#[cfg(feature = "node")]
+#[test]
+fn the_realtime_loop_applies_a_late_answer_from_its_arrival_not_from_the_sample() {
+    use realtime_loop::close;
+    // Without a plan the late answer itself acts, from its arrival, and a third period holds it.
+    let (mut drive, mut reference) = a_late_answer_to_sample_1(f64::NAN);
     let expected = reference.step_with_delay(-1.0, 3e-4);
-    core.step(slot.read(), 3 * PERIOD_NS + 900_000, &mut events);
+    drive.step(3);
     let expected_next = reference.step(-1.0);
-    // (the delays come as integer ns: equal to rounding)
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
-    let got = core.plant().state().position_m;
+    let got = drive.position_m();
     assert!(close(got, expected_next.position_m), "{got} vs {}", expected_next.position_m);
     assert!(!close(expected.position_m, expected_next.position_m));
     // From the sample on (the old behaviour) is another trajectory.
@@ -131,31 +175,24 @@ fn the_realtime_loop_applies_a_late_answer_from_its_arrival_not_from_the_sample(
 #[cfg(feature = "node")]
 #[test]
 fn the_realtime_loop_applies_a_commands_plan_when_its_successor_does_not_come() {
-    use feed_plant_sim::node::realtime::LoopCore;
-    use feed_plant_sim::node::slot::{CommandSlot, Outbox, SampleRing};
-
-    const PERIOD_NS: i64 = 1_000_000;
-    let (slot, ring, outbox) = (CommandSlot::new(), SampleRing::new(), Outbox::new());
-    let mut core = LoopCore::new(linear(1000.0, 0.0), PERIOD_NS, 0);
-    let mut reference = linear(1000.0, 0.0);
-    let mut events = |_| {};
+    use realtime_loop::{close, Drive};
+    let (mut drive, mut reference) = (Drive::new(), linear(1000.0, 0.0));
     // Sample 0 answered 0.1 ms after it with 2 V and a plan of 3 V; samples 1 and 2 never
     // answered: period 1 applies the plan from 0.1 ms after its sample (as late as the answer
     // came), period 2 holds it.
-    core.hand_over(0, &ring, &outbox, 0, &mut events);
-    slot.write(0, 2.0, 3.0, 100_000);
-    core.step(slot.read(), 200_000, &mut events);
+    drive.sample(0);
+    drive.answer(0, 2.0, 3.0, 100_000);
+    drive.step(0);
     reference.step_with_delay(2.0, 1e-4);
-    core.hand_over(PERIOD_NS, &ring, &outbox, PERIOD_NS, &mut events);
-    core.step(slot.read(), PERIOD_NS + 900_000, &mut events);
+    drive.sample(1);
+    drive.step(1);
     reference.step_with_delay(3.0, 1e-4);
-    core.hand_over(2 * PERIOD_NS, &ring, &outbox, 2 * PERIOD_NS, &mut events);
-    core.step(slot.read(), 2 * PERIOD_NS + 900_000, &mut events);
+    drive.sample(2);
+    drive.step(2);
     let expected = reference.step(3.0);
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
-    let got = core.plant().state().position_m;
+    let got = drive.position_m();
     assert!(close(got, expected.position_m), "{got} vs {}", expected.position_m);
-    assert_eq!(core.stats().planned, 1, "the plan is applied once, then held");
+    assert_eq!(drive.core.stats().planned, 1, "the plan is applied once, then held");
     // Holding the command instead is another trajectory.
     let mut held = linear(1000.0, 0.0);
     held.step_with_delay(2.0, 1e-4);
@@ -167,29 +204,11 @@ fn the_realtime_loop_applies_a_commands_plan_when_its_successor_does_not_come() 
 #[cfg(feature = "node")]
 #[test]
 fn an_answer_a_period_late_brings_its_plan_for_the_period_it_arrives_in() {
-    use feed_plant_sim::node::realtime::LoopCore;
-    use feed_plant_sim::node::slot::{CommandSlot, Outbox, SampleRing};
-
-    const PERIOD_NS: i64 = 1_000_000;
-    let (slot, ring, outbox) = (CommandSlot::new(), SampleRing::new(), Outbox::new());
-    let mut core = LoopCore::new(linear(1000.0, 0.0), PERIOD_NS, 0);
-    let mut reference = linear(1000.0, 0.0);
-    let mut events = |_| {};
-    // Sample 0 answered in time (2 V, no plan); the answer to sample 1 (-1 V, planned 0.5 V
-    // for period 2) arrives 0.3 ms after sample 2: period 2 applies the plan from then on.
-    core.hand_over(0, &ring, &outbox, 0, &mut events);
-    slot.write(0, 2.0, f64::NAN, 100_000);
-    core.step(slot.read(), 200_000, &mut events);
-    reference.step_with_delay(2.0, 1e-4);
-    core.hand_over(PERIOD_NS, &ring, &outbox, PERIOD_NS, &mut events);
-    core.step(slot.read(), PERIOD_NS + 900_000, &mut events);
-    reference.step(2.0);
-    core.hand_over(2 * PERIOD_NS, &ring, &outbox, 2 * PERIOD_NS, &mut events);
-    slot.write(PERIOD_NS, -1.0, 0.5, 2 * PERIOD_NS + 300_000);
-    core.step(slot.read(), 2 * PERIOD_NS + 900_000, &mut events);
+    use realtime_loop::close;
+    // The late answer to sample 1 came with 0.5 V planned for period 2: that acts, from its arrival.
+    let (drive, mut reference) = a_late_answer_to_sample_1(0.5);
     let expected = reference.step_with_delay(0.5, 3e-4);
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
-    let got = core.plant().state().position_m;
+    let got = drive.position_m();
     assert!(close(got, expected.position_m), "{got} vs {}", expected.position_m);
-    assert_eq!(core.stats().planned, 1);
+    assert_eq!(drive.core.stats().planned, 1);
 }
