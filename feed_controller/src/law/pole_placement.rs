@@ -68,13 +68,14 @@ pub struct PolePlacementDesign {
     pub extensions: PolePlacementExtensions,
     /// The discrete extended-state observer (designed at `dt_s` for the delay).
     pub eso: ExtendedObserver,
-    /// The same ESO designed for a sample interval of `n = i + 2` periods (the command held over
-    /// all but the delay at its start), for the sample after a gap of `i + 1` lost ones: one step
-    /// over the whole gap with the correction its length calls for ([`ControlLaw::bridge`]).
-    /// None where that interval cannot be designed for (at 10 Hz, 1500 rad/s poles over 0.3 s
-    /// and more leave the disturbance unobservable in double precision): the ESO then predicts
-    /// over the gap and corrects once.
-    pub eso_over_gap: [Option<ExtendedObserver>; MAX_BRIDGED_PERIODS as usize],
+    /// The correction gain `L` of the same ESO designed for a sample interval of `n = i + 2`
+    /// periods, for the sample after a gap of `i + 1` lost ones: the ESO predicts over the gap
+    /// under the commands applied and corrects once with the gain its length calls for
+    /// ([`ControlLaw::bridge`]; the prediction is the one-period model's, composed). None where
+    /// that interval cannot be designed for (at 10 Hz, 1500 rad/s poles over 0.3 s and more
+    /// leave the disturbance unobservable in double precision): the ESO then corrects with its
+    /// one-period gain.
+    pub eso_over_gap: [Option<Vector3<f64>>; MAX_BRIDGED_PERIODS as usize],
     /// The reduced observer's share of the delayed previous command (0 without delay; `gamma_u`
     /// is then the rest of the period).
     pub gamma_u_prev: Vector2<f64>,
@@ -238,9 +239,9 @@ impl PolePlacementDesign {
     }
 }
 
-/// [`PolePlacementDesign::eso_over_gap`]: the ESO at `n·dt_s`, n = 2 ..= MAX_BRIDGED_PERIODS + 1.
-fn eso_over_gaps(model: &PlantModel, poles: &[Complex<f64>], dt_s: f64, delay_s: f64) -> [Option<ExtendedObserver>; MAX_BRIDGED_PERIODS as usize] {
-    std::array::from_fn(|i| design::extended_state_observer(model, poles, (i + 2) as f64 * dt_s, delay_s).ok())
+/// [`PolePlacementDesign::eso_over_gap`]: the gain of the ESO at `n·dt_s`, n = 2 ..= MAX_BRIDGED_PERIODS + 1.
+fn eso_over_gaps(model: &PlantModel, poles: &[Complex<f64>], dt_s: f64, delay_s: f64) -> [Option<Vector3<f64>>; MAX_BRIDGED_PERIODS as usize] {
+    std::array::from_fn(|i| design::extended_state_observer(model, poles, (i + 2) as f64 * dt_s, delay_s).ok().map(|eso| eso.l))
 }
 
 /// The running law: the designed matrices plus the observer states.
@@ -409,9 +410,9 @@ impl ControlLaw for PolePlacement {
             // correction is the one its design for the whole gap's length calls for.
             let over_gap = self.eso_gap.checked_sub(2).and_then(|i| d.eso_over_gap.get(i as usize).copied().flatten());
             self.eso_estimate = match over_gap {
-                Some(eso) => {
+                Some(gain) => {
                     let (predicted, predicted_y) = d.eso.predict(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v);
-                    predicted + eso.l * (y_mm - predicted_y)
+                    predicted + gain * (y_mm - predicted_y)
                 }
                 None => d.eso.step(&self.eso_estimate, self.eso_y_prev_mm, self.u_prev_v, self.u_prev_prev_v, y_mm),
             };

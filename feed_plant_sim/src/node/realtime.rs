@@ -254,19 +254,18 @@ impl LoopCore {
             Some(c) if !self.timed_out => {
                 let lag = (self.last_stamp_ns - c.stamp_ns) / self.period_ns.max(1);
                 let lag = i32::try_from(lag.max(0)).unwrap_or(i32::MAX);
+                let arrival_s = (c.received_ns - self.sampled_ns).max(0) as f64 * 1e-9;
                 if fresh && lag == 1 && c.planned_v.is_finite() {
                     // The answer to the previous sample, late: its plan is this period's command
                     // (the command itself was the last period's).
-                    let delay_s = (c.received_ns - self.sampled_ns).max(0) as f64 * 1e-9;
                     self.plan_v = f64::NAN;
                     self.stats.planned += 1;
-                    (c.planned_v, delay_s, lag, true)
+                    (c.planned_v, arrival_s, lag, true)
                 } else if fresh {
-                    let delay_s = (c.received_ns - self.sampled_ns).max(0) as f64 * 1e-9;
                     // A plan is for the period after its command's own.
                     let plan_v = if lag == 0 { c.planned_v } else { f64::NAN };
-                    (self.plan_v, self.plan_delay_s) = (plan_v, delay_s);
-                    (c.voltage_v, delay_s, lag, false)
+                    (self.plan_v, self.plan_delay_s) = (plan_v, arrival_s);
+                    (c.voltage_v, arrival_s, lag, false)
                 } else if lag == 1 && self.plan_v.is_finite() {
                     self.stats.planned += 1;
                     (std::mem::replace(&mut self.plan_v, f64::NAN), self.plan_delay_s, lag, true)
