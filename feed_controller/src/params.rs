@@ -7,10 +7,11 @@
 
 use feed_model::{FeedModel, Millimetre};
 use feed_params::spec::{array, choice, double, flag};
-use feed_params::{ParamError, ParamSet, ParamTable, Range, Value};
+use feed_params::{ParamError, ParamSet, ParamSpec, ParamTable, Range, Value};
 
 use crate::design::{Complex, DesignError, PlantModel};
 use crate::law::friction_compensation::{FrictionCompensationConfig, FrictionCompensationMode};
+use crate::law::thrust_compensation::ThrustCompensationConfig;
 use crate::law::mrac::{rd3_matching_parameters, AdaptationLaw, GuardFallback, LeastSquaresConfig, MracConfigError, MracPaperConfig, MracRd3Config, DEFAULT_THETA_NORM_MAX, MRAC_THETA_CAPACITY};
 use crate::law::pole_placement::{ObserverKind, PolePlacementDesign, PolePlacementExtensions};
 use crate::drill::DrillConfig;
@@ -144,7 +145,7 @@ pub static PARAMS: ParamTable = ParamTable {
         double("drill.approach_clearance_m", DrillConfig::DEFAULT.approach_clearance_m, Range::DoubleAbove { min: 0.0, max: 1.0 }, "m",
             "Drill cycle: where the rapid approach stops before the surface when the goal's approach_clearance is 0; pecks retract to it."),
         double("drill.max_thrust_v", DrillConfig::DEFAULT.max_thrust_v, Range::DoubleAbove { min: 0.0, max: 100.0 }, "V",
-            "Drill cycle: the thrust estimate (the load beyond the nominal friction: the extended-state observer's input disturbance plus what adaptive friction compensation learnt beyond its amplitude), its 10 ms mean while feeding or dwelling, beyond this aborts the cycle and retracts (a jammed or broken bit)."),
+            "Drill cycle: the thrust estimate (the load beyond the nominal friction: the extended-state observer's input disturbance plus the thrust compensation plus what adaptive friction compensation learnt beyond its amplitude), its 10 ms mean while feeding or dwelling, beyond this aborts the cycle and retracts (a jammed or broken bit)."),
         double("drill.max_following_error_m", DrillConfig::DEFAULT.max_following_error_m, Range::DoubleAbove { min: 0.0, max: 1.0 }, "m",
             "Drill cycle: |r − y| beyond this aborts the cycle and retracts."),
         double("drill.max_saturation_s", DrillConfig::DEFAULT.max_saturation_s, Range::DoubleAbove { min: 0.0, max: 60.0 }, "s",
@@ -157,6 +158,22 @@ pub static PARAMS: ParamTable = ParamTable {
             "Drill cycle: a new goal while one runs preempts it (the running one ends as aborted, the new one starts from where the axis is) instead of being rejected. Off by default: a robot cell's second goal during a hole is more likely a sequencing error than an intent, and preempting in the material would start the new approach from inside the hole."),
         double("drill.feedback_rate_hz", DrillConfig::DEFAULT.feedback_rate_hz, Range::DoubleAbove { min: 0.0, max: 1000.0 }, "Hz",
             "Drill cycle: rate of the action's feedback messages."),
+        flag("drill.thrust_compensation", false,
+            "Drill cycle: cancel the drilling thrust with the regenerative chip model while the cycle cuts (the controller cuts its own copy of the hole's bottom with the measured positions; thrust learnt while feeding, faded with the chip in the dwell; the friction compensation's adaptation held meanwhile). Without it the ESO alone leaves the feed to chatter against the chip's stiffness. Takes effect from the next goal; drill.yaml turns it on."),
+        double("drill.spindle_speed_rpm", 600.0, Range::DoubleAbove { min: 0.0, max: 1e6 }, "rpm",
+            "Drill cycle, thrust compensation: the spindle speed (each lip cuts the chip the previous one left 60 / (rpm · lips) s earlier); set it to the spindle's."),
+        ParamSpec {
+            name: "drill.cutting_lips",
+            default: Value::Integer(2),
+            range: Range::Integer { min: 1, max: 16 },
+            unit: "",
+            description: "Drill cycle, thrust compensation: cutting lips of the drill (2: a twist drill).",
+            runtime: true,
+        },
+        double("drill.thrust_feed_exponent", 0.8, Range::Double { min: 0.0, max: 3.0 }, "1",
+            "Drill cycle, thrust compensation: n of thrust ∝ chip^n (Shaw and Oxford's drilling thrust relation: 0.8)."),
+        double("drill.thrust_adaptation_rate", 20.0, Range::Double { min: 0.0, max: 1e5 }, "1/s",
+            "Drill cycle, thrust compensation: γ of the learnt thrust, driven by the extended-state observer's residual while feeding."),
         double("measurement_timeout_s", 0.1, Range::DoubleAbove { min: 0.0, max: 60.0 }, "s",
             "A measurement older than this commands 0 V and raises the fault flag."),
         double("plausibility.position_margin_m", 0.01, Range::Double { min: 0.0, max: 10.0 }, "m",
@@ -287,6 +304,8 @@ pub struct ControllerConfig {
     pub limits: Limits,
     /// The drill cycle's bounds and defaults.
     pub drill: DrillConfig,
+    /// The drill cycle's thrust compensation (`drill.thrust_compensation`, …).
+    pub thrust_compensation: ThrustCompensationConfig,
 }
 
 impl From<ParamError> for ConfigError {
@@ -513,11 +532,19 @@ impl ControllerConfig {
             feedback_rate_hz: set.f64("drill.feedback_rate_hz"),
         };
         drill.validate().map_err(|(name, reason)| invalid(name, reason))?;
+        let thrust_compensation = ThrustCompensationConfig {
+            enabled: set.bool("drill.thrust_compensation"),
+            lip_period_s: 60.0 / set.f64("drill.spindle_speed_rpm") / set.i64("drill.cutting_lips") as f64,
+            feed_exponent: set.f64("drill.thrust_feed_exponent"),
+            adaptation_rate: set.f64("drill.thrust_adaptation_rate"),
+            max_v: drill.max_thrust_v,
+        };
         initial_profile(set, &stroke, &limits)?;
         let sample_limits = sample_limits(set, &model, &stroke, period_s);
         Ok(ControllerConfig {
             limits,
             drill,
+            thrust_compensation,
             controller,
             mrac_structure,
             rate_hz,

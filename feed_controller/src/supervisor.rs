@@ -38,6 +38,7 @@ use feed_model::{LengthUnit, Millimetre};
 
 use crate::law::mrac::{MracPaper, MracRd3};
 use crate::law::pole_placement::{ObserverKind, PolePlacement};
+use crate::law::thrust_compensation::ThrustCompensator;
 use crate::law::{ControlLaw, FeedforwardReference, LawOutput, ReferenceMm};
 use crate::params::{ConfigError, ControllerConfig};
 use crate::drill::{AbortReason, DrillCycle, DrillFeedback, DrillGoal, DrillResult, GoalRejection, Phase};
@@ -102,13 +103,15 @@ pub struct ControllerOutput {
     /// The friction compensation included in the command [V] and its Coulomb amplitude [V].
     pub friction_compensation_v: f64,
     pub friction_coulomb_estimate_v: f64,
+    /// The drilling thrust compensation included in the command [V] (`drill.thrust_compensation`).
+    pub thrust_compensation_v: f64,
     /// The pole-placement ESO's lumped input-disturbance estimate [V] (residual after the
     /// friction compensation; it runs whichever observer is selected).
     pub disturbance_estimate_v: f64,
-    /// The input-referred load beyond the nominal friction [V]: the disturbance estimate plus
-    /// what the adaptive friction compensation learnt beyond its configured amplitude (thrust
-    /// opposes the feed as friction does, so adaptation takes part of it). The drill cycle's
-    /// thrust estimate.
+    /// The input-referred load beyond the nominal friction [V]: the disturbance estimate plus the
+    /// thrust compensation plus what the adaptive friction compensation learnt beyond its
+    /// configured amplitude (without the thrust compensation, thrust opposes the feed as friction
+    /// does and adaptation takes part of it). The drill cycle's thrust estimate.
     pub thrust_estimate_v: f64,
     /// Mean measured sample spacing [s] and whether the samples come at another rate than
     /// `rate_hz` (by > 5 %; lost samples do not count, see [`Supervisor::sample_period_mismatch`]).
@@ -153,8 +156,11 @@ pub struct Supervisor {
     started: bool,
     last_y_mm: f64,
     friction: FrictionCompensator,
+    thrust: ThrustCompensator,
     /// The compensation applied at the last cycle [V].
     last_friction_v: f64,
+    /// The thrust compensation applied at the last cycle [V].
+    last_thrust_v: f64,
     /// The net command (as the laws see it) the drive applies over missing periods: the planned
     /// one, or the last one held.
     gap_net_v: f64,
@@ -186,7 +192,9 @@ impl Supervisor {
             started: false,
             last_y_mm: 0.0,
             friction: FrictionCompensator::new(&config.friction_compensation),
+            thrust: ThrustCompensator::new(&config.thrust_compensation),
             last_friction_v: 0.0,
+            last_thrust_v: 0.0,
             gap_net_v: 0.0,
             last_time_s: f64::NAN,
             mean_period_s: config.period_s,
@@ -275,6 +283,10 @@ impl Supervisor {
         if friction_changed {
             self.friction.reconfigure(&config.friction_compensation);
         }
+        let thrust_changed = config.thrust_compensation != old.thrust_compensation;
+        if thrust_changed {
+            self.thrust.reconfigure(&config.thrust_compensation);
+        }
         if rate_changed {
             self.mean_period_s = config.period_s;
             self.mean_sampling_period_s = config.period_s;
@@ -282,6 +294,7 @@ impl Supervisor {
         }
         let active_changed = switched
             || friction_changed
+            || thrust_changed
             || match new_law {
                 ActiveLaw::PolePlacement => pp_changed,
                 ActiveLaw::MracPaper => paper_changed,
@@ -337,6 +350,7 @@ impl Supervisor {
             running.abort_now(AbortReason::Preempted, self.last_time_s);
         }
         self.cycle = Some(DrillCycle::start(plan, &self.config.drill, self.config.period_s, &mut self.reference));
+        self.thrust.start_hole(goal.surface_position_m, goal.feed_rate_m_s);
         Ok(())
     }
 
@@ -429,10 +443,10 @@ impl Supervisor {
             ActiveLaw::MracPaper => self.mrac_paper.clone().update(y_mm, &r),
             ActiveLaw::MracRd3 => self.mrac_rd3.clone().update(y_mm, &r),
         };
-        let friction_v = self.friction_command_v(active, &ahead);
+        let compensation_v = self.friction_command_v(active, &ahead) + self.thrust.command_v(Millimetre::to_metres(y_mm));
         let limit = self.config.model.command_limit_v;
-        let command = (law.command_v + friction_v + self.offset_v).clamp(-limit, limit);
-        (command, command - friction_v)
+        let command = (law.command_v + compensation_v + self.offset_v).clamp(-limit, limit);
+        (command, command - compensation_v)
     }
 
     /// The reference at `time_s` in the laws' terms, with the feed-forward's instants, and the
@@ -515,9 +529,24 @@ impl Supervisor {
             ActiveLaw::MracPaper => paper,
             ActiveLaw::MracRd3 => rd3,
         };
-        self.adapt_friction(active, &r, y_mm, &law);
+        let phase = self.cycle.as_ref().filter(|c| !c.finished()).map(|c| c.phase());
+        if !phase.is_some_and(|p| p != Phase::Retract) {
+            self.thrust.end_hole();
+        }
+        // While the lips cut, the residual is thrust: learnt by the thrust model, not as friction.
+        let cutting = self.thrust.cutting(position_m);
+        if !cutting {
+            self.adapt_friction(active, &r, y_mm, &law);
+        }
+        if phase == Some(Phase::Feed) {
+            self.thrust.adapt(self.pole_placement.disturbance_estimate_v(), position_m, self.config.period_s);
+        }
         let friction_v = self.friction_command_v(active, &ahead);
-        let law_command_v = if law.command_v.is_finite() { law.command_v + friction_v } else { 0.0 };
+        let thrust_v = self.thrust.command_v(position_m);
+        // The bottom as the lips leave it: this sample's position is cut into it.
+        self.thrust.turn(position_m, period_s);
+        let compensation_v = friction_v + thrust_v;
+        let law_command_v = if law.command_v.is_finite() { law.command_v + compensation_v } else { 0.0 };
         if self.pending_bumpless {
             self.offset_v = self.last_applied_v - law_command_v;
             self.pending_bumpless = false;
@@ -527,14 +556,15 @@ impl Supervisor {
         let command = unsaturated.clamp(-limit, limit);
         let saturated = unsaturated.abs() > limit;
 
-        // The laws see the net input: the compensation cancels friction their models lack.
-        let net = command - friction_v;
+        // The laws see the net input: the compensation cancels friction and thrust their models lack.
+        let net = command - compensation_v;
         // Held over a gap unless a plan replaces it (`update_measured`).
         self.gap_net_v = net;
         self.pole_placement.applied(net, saturated);
         self.mrac_paper.applied(net, saturated);
         self.mrac_rd3.applied(net, saturated);
         self.last_friction_v = friction_v;
+        self.last_thrust_v = thrust_v;
 
         let offset_now = self.offset_v;
         self.decay_offset(period_s);
@@ -725,10 +755,11 @@ impl Supervisor {
             structure,
             fault,
             friction_compensation_v: if fault == Fault::None { self.last_friction_v } else { 0.0 },
+            thrust_compensation_v: if fault == Fault::None { self.last_thrust_v } else { 0.0 },
             friction_coulomb_estimate_v: self.friction.coulomb_v(),
             disturbance_estimate_v: self.pole_placement.disturbance_estimate_v(),
             thrust_estimate_v: self.pole_placement.disturbance_estimate_v()
-                + if fault == Fault::None { self.friction.learnt_excess_v(self.last_friction_v) } else { 0.0 },
+                + if fault == Fault::None { self.last_thrust_v + self.friction.learnt_excess_v(self.last_friction_v) } else { 0.0 },
             measured_period_s: self.mean_period_s,
             sample_period_mismatch: self.sample_period_mismatch(),
             mrac_guard_trips: self.mrac_rd3.guard_trips(),

@@ -169,6 +169,8 @@ impl<L: LengthUnit> FeedModel<L> {
 }
 
 /// The model's rows, the same in every node's parameter table (SI, as the tables are).
+pub mod chip;
+
 pub mod params {
     use super::*;
 

@@ -86,7 +86,15 @@ pub static PARAMS: ParamTable = ParamTable {
         double("drilling.point_length_m", 0.0015, Range::DoubleAbove { min: 0.0, max: 0.1 }, "m", "axial length of the drill point: the thrust rises over it on entry and falls over it at breakthrough (a 118° point on a 5 mm drill: 1.5 mm)"),
         double("drilling.variation", 0.0, Range::Double { min: 0.0, max: 1.0 }, "", "hard spots: relative thrust variation along the depth, seeded, piecewise linear (0 = uniform material)"),
         double("drilling.variation_length_m", 0.001, Range::DoubleAbove { min: 0.0, max: 1.0 }, "m", "hard spots: spacing of the variation's knots along the depth"),
-        double("drilling.spindle_speed_rpm", 600.0, Range::DoubleAbove { min: 0.0, max: 1e6 }, "rpm", "spindle speed: the thrust follows the feed per revolution, the feed rate averaged over one revolution (600 rpm and 2 mm/s: 0.2 mm/rev, a titanium feed; at 3000 rpm the faster thrust–feed coupling makes the axis chatter, see the README)"),
+        double("drilling.spindle_speed_rpm", 600.0, Range::DoubleAbove { min: 0.0, max: 1e6 }, "rpm", "spindle speed: each cutting lip cuts the chip the previous one left one lip pitch earlier (600 rpm, 2 lips and 2 mm/s: 0.1 mm per lip, 0.2 mm/rev, a titanium feed)"),
+        ParamSpec {
+            name: "drilling.cutting_lips",
+            default: Value::Integer(2),
+            range: Range::Integer { min: 1, max: 16 },
+            unit: "",
+            description: "cutting lips of the drill (2: a twist drill): the chip thickness is the tip's depth beyond the bottom the previous lip left, one revolution / lips earlier",
+            runtime: true,
+        },
         ParamSpec {
             name: "drilling.variation_seed",
             default: Value::Integer(1),
@@ -228,6 +236,10 @@ impl PlantConfig {
                 variation_length_m: p.f64("drilling.variation_length_m"),
                 variation_seed: integer_param(p, "drilling.variation_seed")?,
                 revolution_s: 60.0 / p.f64("drilling.spindle_speed_rpm"),
+                cutting_lips: u32::try_from(integer_param(p, "drilling.cutting_lips")?).map_err(|_| ConfigError::Invalid {
+                    name: "drilling.cutting_lips",
+                    reason: format!("drilling.cutting_lips = {} does not fit a 32-bit count", p.i64("drilling.cutting_lips")),
+                })?,
             },
         };
         config.validate()?;
@@ -239,7 +251,7 @@ impl PlantConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.model.validate().map_err(|e| ConfigError::Invalid { name: e.name, reason: e.reason })?;
         let w = &self.workpiece;
-        let doubles: [(&'static str, f64); 26] = [
+        let doubles: [(&'static str, f64); 27] = [
             ("drilling.spindle_speed_rpm", 60.0 / w.revolution_s),
             ("workpiece.surface_m", w.surface_m),
             ("workpiece.thickness_m", w.thickness_m),
@@ -266,6 +278,7 @@ impl PlantConfig {
             ("command_timeout_s", self.command_timeout_s),
             ("command_delay_s", self.command_delay_s),
             ("substeps", self.substeps as f64),
+            ("drilling.cutting_lips", w.cutting_lips as f64),
         ];
         for (name, value) in doubles {
             let spec = spec(name);

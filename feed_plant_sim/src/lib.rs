@@ -38,7 +38,7 @@ use discretize::{zoh_discretize, LtiError};
 use friction::{Friction, FrictionPhase};
 use nalgebra::{SMatrix, SVector};
 use noise::GaussianNoise;
-use workpiece::Cut;
+use workpiece::Chip;
 
 type Matrix3 = SMatrix<f64, 3, 3>;
 type Vector3 = SVector<f64, 3>;
@@ -125,7 +125,7 @@ pub struct Plant {
     nonlinear_friction: bool,
     /// Thrust summed over the sub-steps of the present period [V].
     thrust_sum_v: f64,
-    cut: Cut,
+    cut: Chip,
     state: Vector3,
     last: PlantState,
     measured_position_m: f64,
@@ -218,7 +218,7 @@ impl Plant {
             friction: friction_of(config),
             nonlinear_friction: config.has_nonlinear_friction() || config.workpiece.present(),
             thrust_sum_v: 0.0,
-            cut: Cut::new(&config.workpiece),
+            cut: config.workpiece.undrilled(),
             state: Vector3::zeros(),
             last: rest_state(0.0, 0.0, false),
             measured_position_m: 0.0,
@@ -241,7 +241,7 @@ impl Plant {
         self.nan_commands = 0;
         self.external_disturbance_v = 0.0;
         self.held_command_v = 0.0;
-        self.cut = Cut::new(&self.config.workpiece);
+        self.cut = self.config.workpiece.undrilled();
         self.noise = GaussianNoise::new(self.config.noise_seed);
         // With friction on, an axis at rest is held unless the disturbance alone breaks it away.
         let disturbance_v = self.total_disturbance_v();
@@ -267,7 +267,7 @@ impl Plant {
         // Another workpiece (or the same moved) is a fresh one.
         let w = (&config.workpiece, &self.config.workpiece);
         if (w.0.surface_m, w.0.thickness_m) != (w.1.surface_m, w.1.thickness_m) {
-            self.cut = Cut::new(&config.workpiece);
+            self.cut = config.workpiece.undrilled();
         }
         self.config = config.clone();
         Ok(())
@@ -366,7 +366,7 @@ impl Plant {
             let (friction_v, stuck_now) = self.friction_substep(net_drive_v, &segment.substep);
             self.apply_end_stops();
             if self.config.workpiece.present() {
-                self.cut.step(self.state[POSITION], segment.substep.length_s, self.config.workpiece.revolution_s);
+                self.cut.turn(self.state[POSITION], segment.substep.length_s, self.config.workpiece.lip_period_s());
             }
             friction_sum_v += friction_v + self.viscous_friction_v();
             stuck = stuck_now;
@@ -379,7 +379,7 @@ impl Plant {
         // The thrust acts like the disturbance, held over the sub-step from its start state.
         let w = self.config.workpiece;
         let x_before = self.state[POSITION];
-        let thrust_v = if w.present() && self.cut.on_bottom(x_before) { w.thrust_v(x_before, self.cut.mean_feed_m_s) } else { 0.0 };
+        let thrust_v = if w.present() { w.thrust_in_v(&self.cut, x_before) } else { 0.0 };
         self.thrust_sum_v += thrust_v;
         let net_drive_v = net_drive_v - thrust_v;
         match self.friction.phase(velocity_before, net_drive_v) {

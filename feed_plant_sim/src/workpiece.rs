@@ -2,22 +2,24 @@
 //! must overcome, like friction): what a depth controller holds against, and the breakthrough
 //! lunge a through hole gives it.
 //!
-//! With the tool tip at `x`, the surface at `s`, thickness `h` and the drill point's length `Lp`,
-//! while the tool advances (`v > 0`):
+//! With the tool tip at `x`, the surface at `s`, thickness `h` and the drill point's length `Lp`:
 //!
-//! `F = F_nom · (v̄ / v_nom)^n · φ(x) · (1 + ε(x))` while the tip is at the hole's bottom
-//! (`x ≥ x_b`, the deepest point cut so far) and advancing; `F = 0` off the bottom (withdrawn,
-//! pecking, standing back) or with `v̄ ≤ 0`.
+//! `F = F_nom · (c / c_nom)^n · φ(x) · (1 + ε(x))`, `c` the chip each cutting lip cuts (its depth
+//! beyond the bottom the previous lip left at the same angle, one lip pitch earlier: [`Chip`],
+//! the regenerative chip model), `c_nom = v_nom · pitch`; `F = 0` where the tip is withdrawn
+//! behind that bottom (pecking, standing back) or outside the material.
 //!
-//! - `(v̄ / v_nom)^n`: the classical drilling thrust relation, thrust ∝ feed^n (Shaw and Oxford,
+//! - `(c / c_nom)^n`: the classical drilling thrust relation, thrust ∝ feed^n (Shaw and Oxford,
 //!   "On the drilling of metals 2 — the torque and thrust in drilling", Trans. ASME 79, 1957:
-//!   thrust ∝ f^0.8·d^0.8 + K·d² for feed per revolution f and diameter d). The feed per
-//!   revolution is how far the bottom advanced over the last revolution, so `v̄` is the rate of
-//!   the bottom `ẋ_b` averaged over one (a first-order mean, τ = one revolution at `drilling.spindle_speed_rpm`,
-//!   [`Cut`]): the tool's instantaneous velocity would make the thrust an infinitely stiff damper
-//!   at v → 0 (slope n·F/v) and a relay at every velocity reversal, which no drill is. The
-//!   diameter is fixed and the chisel-edge term K·d² is folded into `F_nom`;
-//!   `drilling.feed_exponent` is n (0.8, Shaw's).
+//!   thrust ∝ f^0.8·d^0.8 + K·d² for feed per revolution f and diameter d), the feed per lip
+//!   taken as the chip the lip actually cuts. A steady feed `v` cuts `c = v · pitch`, so the
+//!   thrust is `F_nom · (v / v_nom)^n`. The diameter is fixed and the chisel-edge term K·d² is
+//!   folded into `F_nom`; `drilling.feed_exponent` is n (0.8, Shaw's); the pitch is one
+//!   revolution at `drilling.spindle_speed_rpm` over `drilling.cutting_lips`.
+//! - Because the chip is cut from the surface one pitch old, a tip that withdraws a few µm
+//!   still cuts (a thinner chip), a standing tip sparks out within one pitch (the thrust fades
+//!   in a dwell), and a vibration of the feed returns one pitch later (regenerative chatter: at
+//!   600 rpm the chip's stiffness n·F/c is 12 V/mm, more than the paper's position gain of 5 V/mm).
 //! - `φ(x) = clamp(min(x − s, Lp, s + h + Lp − x) / Lp, 0, 1)`: the cutting lips engage linearly
 //!   as the conical point enters (0 at the surface, full after `Lp`) and disengage linearly as it
 //!   leaves the far side at `s + h` (breakthrough: the thrust falls to 0 over `Lp`). A linear
@@ -27,8 +29,7 @@
 //!   `drilling.variation_length_m`, knot values uniform in [−1, 1] from `drilling.variation_seed`):
 //!   the same seed gives the same material, bit for bit.
 //!
-//! No thrust acts while the tool stands still or withdraws: the cutting lips only load the drill
-//! while they remove material at the bottom of the hole. `h = 0` (the default) means no workpiece.
+//! `h = 0` (the default) means no workpiece.
 
 /// The workpiece and thrust parameters [SI; thrust in V].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,39 +43,14 @@ pub struct Workpiece {
     pub variation: f64,
     pub variation_length_m: f64,
     pub variation_seed: u64,
-    /// One spindle revolution [s]: the feed per revolution is the mean feed rate over it.
+    /// One spindle revolution [s].
     pub revolution_s: f64,
+    /// Cutting lips (2 for a twist drill): each cuts the chip the previous one left, one pitch
+    /// (`revolution_s / cutting_lips`) earlier.
+    pub cutting_lips: u32,
 }
 
-/// The state of the cut: the hole's bottom and its rate averaged over a revolution,
-/// `v̄' = (ẋ_b − v̄)/τ` (stepped exactly for the rate held over a sub-step).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Cut {
-    /// The deepest tip position so far, from the surface of a fresh workpiece on.
-    pub bottom_m: f64,
-    pub mean_feed_m_s: f64,
-}
-
-impl Cut {
-    /// An undrilled workpiece.
-    pub fn new(workpiece: &Workpiece) -> Cut {
-        Cut { bottom_m: workpiece.surface_m, mean_feed_m_s: 0.0 }
-    }
-
-    /// Whether the tip at `x_m` is on the bottom (cutting if it advances).
-    pub fn on_bottom(&self, x_m: f64) -> bool {
-        x_m >= self.bottom_m
-    }
-
-    /// Advances the cut over a sub-step of `dt_s` that took the tip to `x_m`.
-    pub fn step(&mut self, x_m: f64, dt_s: f64, revolution_s: f64) {
-        let advance = (x_m - self.bottom_m).max(0.0);
-        self.bottom_m = self.bottom_m.max(x_m);
-        let rate = advance / dt_s;
-        let decay = (-dt_s / revolution_s).exp();
-        self.mean_feed_m_s = rate + (self.mean_feed_m_s - rate) * decay;
-    }
-}
+pub use feed_model::chip::Chip;
 
 impl Workpiece {
     /// Whether there is a workpiece at all (`thickness_m > 0`).
@@ -98,17 +74,32 @@ impl Workpiece {
         (into.min(lp).min(out) / lp).clamp(0.0, 1.0)
     }
 
-    /// The thrust [V] at tip position `x_m` on the bottom of the hole (the caller checks
-    /// [`Cut::on_bottom`]) with the bottom advancing at `mean_feed_m_s` over the last revolution.
-    pub fn thrust_v(&self, x_m: f64, mean_feed_m_s: f64) -> f64 {
-        if !(mean_feed_m_s > 0.0) {
+    /// The time one lip takes to reach where the previous one cut [s].
+    pub fn lip_period_s(&self) -> f64 {
+        self.revolution_s / self.cutting_lips as f64
+    }
+
+    /// The hole of an undrilled workpiece: its flat surface.
+    pub fn undrilled(&self) -> Chip {
+        Chip::flat(self.surface_m)
+    }
+
+    /// The thrust [V] with the tip at `x_m` in the hole `chip`: the chip it cuts, as the feed
+    /// rate that cuts it steadily.
+    pub fn thrust_in_v(&self, chip: &Chip, x_m: f64) -> f64 {
+        self.thrust_v(x_m, chip.thickness(x_m) / self.lip_period_s())
+    }
+
+    /// The thrust [V] at tip position `x_m` cutting the chip of a steady feed `feed_m_s`.
+    pub fn thrust_v(&self, x_m: f64, feed_m_s: f64) -> f64 {
+        if !(feed_m_s > 0.0) {
             return 0.0;
         }
         let phi = self.engagement(x_m);
         if phi == 0.0 {
             return 0.0;
         }
-        let feed = (mean_feed_m_s / self.nominal_feed_m_s).powf(self.feed_exponent);
+        let feed = (feed_m_s / self.nominal_feed_m_s).powf(self.feed_exponent);
         self.thrust_v * feed * phi * (1.0 + self.variation * self.hard_spot(x_m - self.surface_m))
     }
 
@@ -149,6 +140,7 @@ mod tests {
         variation_length_m: 0.001,
         variation_seed: 1,
         revolution_s: 0.02,
+        cutting_lips: 2,
     };
 
     #[test]
@@ -164,21 +156,23 @@ mod tests {
     }
 
     #[test]
-    fn the_cut_follows_the_bottom_and_its_mean_feed_over_a_revolution() {
-        let mut c = Cut::new(&Workpiece { surface_m: 0.0, ..W });
-        assert!(!c.on_bottom(-1e-6) && c.on_bottom(0.0));
-        let mut x = 0.0;
-        for _ in 0..200 {
-            x += 0.002 * 1e-4;
-            assert!(c.on_bottom(x));
-            c.step(x, 1e-4, 0.02);
+    fn a_steady_feed_in_the_hole_gives_the_thrust_of_its_feed_rate() {
+        let w = Workpiece { thickness_m: 0.05, ..W };
+        let mut chip = w.undrilled();
+        let dt = 1e-4;
+        let mut x = 0.02;
+        assert_eq!(w.thrust_in_v(&chip, x), 0.0, "at the surface");
+        for _ in 0..20_000 {
+            x += 0.002 * dt;
+            chip.turn(x, dt, w.lip_period_s());
         }
-        // 0.02 s at 2 mm/s: the mean has risen by 1 − e⁻¹ of the way.
-        assert!((c.mean_feed_m_s - 0.002 * (1.0 - (-1.0f64).exp())).abs() < 1e-9, "{}", c.mean_feed_m_s);
-        assert!(!c.on_bottom(x - 1e-6), "withdrawn");
-        c.step(x - 1e-3, 1.0, 0.02);
-        assert!(c.mean_feed_m_s.abs() < 1e-12, "withdrawing cuts nothing: {}", c.mean_feed_m_s);
-        assert_eq!(c.bottom_m, x);
+        // 4 mm in, the point fully engaged: 1.5 V, within the chip's resolution of one step's
+        // feed (a step crosses 5 bins here, all cut at its end): n·F·dt/pitch = 0.012 V.
+        let f = w.thrust_in_v(&chip, x);
+        assert!((f - 1.5).abs() < 0.015, "{f}");
+        // Withdrawn 1 µm of the 20 µm chip (W: 3000 rpm, 2 lips): still cutting, (19/20)^0.8 of it.
+        assert!((w.thrust_in_v(&chip, x - 1e-6) / f - 0.95f64.powf(0.8)).abs() < 0.01, "withdrawn 1 µm");
+        assert_eq!(w.thrust_in_v(&chip, x - 1e-3), 0.0, "withdrawn behind the bottom");
     }
 
     #[test]

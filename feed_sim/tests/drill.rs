@@ -14,7 +14,12 @@ fn params_file(name: &str) -> std::path::PathBuf {
 /// paper.yaml's Coulomb 0.2 V + Stribeck 0.1 V times `level`, the 1.5 V thrust at 2 mm/s, and
 /// a workpiece `thickness_m` thick at 20 mm.
 fn setup(level: f64, thickness_m: f64, goal: &str) -> SimSetup {
-    let sets = vec![
+    setup_with(level, thickness_m, goal, &[])
+}
+
+/// [`setup`] with more `--set`s after its own.
+fn setup_with(level: f64, thickness_m: f64, goal: &str, more: &[&str]) -> SimSetup {
+    let mut sets = vec![
         format!("feed_plant_sim.friction.coulomb={}", 0.2 * level),
         format!("feed_plant_sim.friction.stribeck={}", 0.1 * level),
         "feed_plant_sim.workpiece.surface_m=0.02".into(),
@@ -22,6 +27,7 @@ fn setup(level: f64, thickness_m: f64, goal: &str) -> SimSetup {
         "feed_plant_sim.drilling.thrust_v=1.5".into(),
         "feed_plant_sim.drilling.nominal_feed_m_s=0.002".into(),
     ];
+    sets.extend(more.iter().map(|s| s.to_string()));
     let args = SimArgs {
         params_files: vec![params_file("precision.yaml"), params_file("drill.yaml")],
         sets,
@@ -48,7 +54,7 @@ fn blind_hole_holds_depth_against_the_thrust_at_every_friction_level() {
         assert!(c.depth_error.abs() <= 0.05e-3, "×{level}: {c:?}");
         assert!(c.max_overshoot <= 0.05e-3, "×{level}: {c:?}");
         assert!((c.depth_reached - c.depth_error - 0.01).abs() < 1e-12);
-        // Stick-slip at ×2 friction varies the feed, and the thrust with it (ripple is specified at ×1 only).
+        // Stick-slip at ×2 friction varies the feed, and the chip's thrust with it (ripple is specified at ×1 only).
         assert!(peak_thrust > 1.4 && peak_thrust < 3.0, "the thrust acted: {peak_thrust} V");
         if level == 1.0 {
             assert!(c.feed_rate_ripple <= 0.5e-3, "{c:?}");
@@ -56,14 +62,35 @@ fn blind_hole_holds_depth_against_the_thrust_at_every_friction_level() {
     }
 }
 
+/// The chip's stiffness (n·F/c = 12 V/mm) is more than the paper's position gain: with the
+/// extended-state observer alone the feed chatters (regenerative, ≈ 95 Hz without friction);
+/// the thrust compensation, which knows the chip as the plant does, is what holds the feed.
+#[test]
+fn without_the_thrust_compensation_the_feed_chatters_against_the_chip() {
+    let run = |compensation: bool, friction: f64| {
+        let setup = setup_with(friction, 0.05, BLIND, &[&format!("feed_controller.drill.thrust_compensation={compensation}")]);
+        feed_sim::run(&setup, |_| {}).unwrap().summary.cycle.expect("a cycle summary")
+    };
+    for friction in [0.0, 1.0] {
+        let (with, without) = (run(true, friction), run(false, friction));
+        println!(
+            "friction ×{friction}: feed-rate ripple {:.2} mm/s with the thrust compensation, {:.2} mm/s without; overshoot {:.4} / {:.4} mm",
+            with.feed_rate_ripple * 1e3,
+            without.feed_rate_ripple * 1e3,
+            with.max_overshoot * 1e3,
+            without.max_overshoot * 1e3
+        );
+        assert!(with.feed_rate_ripple <= 0.5e-3 && without.feed_rate_ripple > 1.0e-3, "{with:?} / {without:?}");
+    }
+}
+
 /// Where the axis comes to rest at the bottom is chaotic (stick-slip under the encoder's 1 µm
 /// steps): the same goal arriving at another instant, its times rounding differently, ends
-/// elsewhere. With a 20 µm hold band, 2 goals of these 150 overshot by up to 0.066 mm at
-/// friction ×1. ×2 is left out: its feed stick-slips, and the overshoot target is not met there
-/// (README, issue 12).
+/// elsewhere. So every friction level is judged over 150 arrival instants, ×2 included (its feed
+/// stick-slips, ripple ≈ 3.5 mm/s, unspecified).
 #[test]
 fn the_blind_hole_holds_depth_wherever_the_goal_arrives() {
-    for level in [0.5, 1.0] {
+    for level in [0.5, 1.0, 2.0] {
         let mut worst = (0.0f64, 0.0f64, 0.0f64);
         for i in 0..150 {
             let after_s = f64::from(i) * 0.0373;
@@ -183,7 +210,8 @@ fn drill_yaml_repeats_precision_yaml_s_pole_placement_unchanged() {
     let (precision, drill) = (load("precision.yaml"), load("drill.yaml"));
     let mut shared = 0;
     for (name, value) in &drill {
-        if name == "observer.hold_deadband_m" {
+        // The drill cycle's own parameters, and the hold band drill.yaml widens on purpose.
+        if name == "observer.hold_deadband_m" || name.starts_with("drill.") {
             continue;
         }
         assert_eq!(Some(value), precision.get(name), "{name}: drill.yaml and precision.yaml disagree");
