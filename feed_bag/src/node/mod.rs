@@ -18,7 +18,9 @@
 //!     own clock, so a SIGKILL loses at most `chunk_max_duration_s` of data: the open chunk and
 //!     the batch not yet handed over (`feed_bag repair BAG` restores the rest).
 //!
-//! SIGINT/SIGTERM: the receive task takes what DDS still holds, the writer drains the channel,
+//! SIGINT/SIGTERM: the receive task goes on until every streaming topic delivered a sample its
+//! publisher stamped at or after the signal (at most 2 s: a starved recorder receives late, and
+//! would otherwise lose the last tenths of a second), the writer drains the channel,
 //! writes the summary and metadata.yaml, and the node prints the bag's path.
 //!
 //! A full disk: the bag directory holds a small reserve file from the start; when a write fails
@@ -174,6 +176,16 @@ pub async fn record(argv: impl IntoIterator<Item = String>) -> Result<Recording,
     let _ = stop_tx.send(true);
     let received = task.await.unwrap_or_default();
     shell.shutdown().await;
+    match received.catch_up {
+        Some((waited, true)) => {
+            logger.info(&format!("the streaming topics delivered what was published up to the stop within {} ms", waited.as_millis()))
+        }
+        Some((waited, false)) => logger.warn(&format!(
+            "after {} ms some streaming topic had still not delivered a sample published at or after the stop; the bag ends before it",
+            waited.as_millis()
+        )),
+        None => {}
+    }
     for (name, n) in &received.take_errors {
         if *n > 0 {
             logger.warn(&format!("{name}: {n} sample(s) could not be taken"));

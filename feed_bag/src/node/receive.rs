@@ -35,6 +35,54 @@ pub fn receive_period(chunk_max_duration: Duration) -> Duration {
 /// bound.
 pub const WRITER_QUEUE_BATCHES: usize = 40;
 
+/// The longest a stopping recorder waits for the streaming topics to deliver what was published
+/// before the stop.
+pub const CATCH_UP_LIMIT: Duration = Duration::from_secs(2);
+
+/// Receive rounds in a row with samples that make a topic streaming (at the 50 ms period:
+/// ≥ 20 Hz for 150 ms), so that a stop waits for it; sporadic topics (rosout, parameter events,
+/// a reference sent once) are not waited for.
+const STREAMING_ROUNDS: u32 = 3;
+
+/// Whether a stopping recorder has what its streaming topics published up to the stop.
+///
+/// Samples reach the recorder late when its process is starved: on two cores beside two
+/// SCHED_FIFO nodes, the demo's bags ended 0.3–0.4 s before the stop (the recorder received each
+/// sample up to 0.34 s after its publisher's source timestamp), and the last drill cycle's retract
+/// was missing from them. So a stop keeps taking until every streaming topic has delivered a
+/// sample its publisher stamped at or after the stop, or [`CATCH_UP_LIMIT`] passed.
+#[derive(Debug, Default, Clone)]
+pub struct CatchUp {
+    /// Per topic: receive rounds in a row with samples, and the newest source timestamp.
+    rounds_with_samples: Vec<u32>,
+    newest_source_ns: Vec<Option<i64>>,
+}
+
+impl CatchUp {
+    pub fn new(topics: usize) -> CatchUp {
+        CatchUp { rounds_with_samples: vec![0; topics], newest_source_ns: vec![None; topics] }
+    }
+
+    /// One receive round of topic `i`: how many samples it gave, the newest source timestamp.
+    pub fn round(&mut self, i: usize, samples: u32, newest_source_ns: Option<i64>) {
+        self.rounds_with_samples[i] = if samples > 0 { self.rounds_with_samples[i].saturating_add(1) } else { 0 };
+        if newest_source_ns.is_some() {
+            self.newest_source_ns[i] = newest_source_ns.max(self.newest_source_ns[i]);
+        }
+    }
+
+    /// Whether every topic streaming at the stop (`streaming`, taken then) has a sample stamped
+    /// at or after `stop_ns`. A topic without source timestamps counts as caught up.
+    pub fn caught_up(&self, streaming: &[bool], stop_ns: i64) -> bool {
+        streaming.iter().zip(&self.newest_source_ns).all(|(s, t)| !s || t.is_none_or(|t| t >= stop_ns))
+    }
+
+    /// The topics streaming now.
+    pub fn streaming(&self) -> Vec<bool> {
+        self.rounds_with_samples.iter().map(|&r| r >= STREAMING_ROUNDS).collect()
+    }
+}
+
 /// What the receive task saw, per topic and in all.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ReceiveReport {
@@ -49,6 +97,8 @@ pub struct ReceiveReport {
     pub dropped: u64,
     /// Samples taken but not handed over because the writer had stopped.
     pub not_handed_over: u64,
+    /// How long the stop waited for the streaming topics to catch up, and whether they did.
+    pub catch_up: Option<(Duration, bool)>,
 }
 
 /// Samples a publisher's sequence numbers skipped, per publisher (the first sample of each
@@ -69,7 +119,8 @@ impl SequenceGaps {
 
 /// Every `period` takes all samples of every subscription and sends them to the
 /// writer as one batch (dropping it, counted, when the writer's bounded queue is full); once
-/// `stop` flips, takes what DDS still holds and says what it saw.
+/// `stop` flips, goes on until the streaming topics delivered what was published up to then
+/// ([`CatchUp`]) and says what it saw.
 pub async fn receive(
     receivers: Vec<Receiver>,
     period: Duration,
@@ -84,19 +135,32 @@ pub async fn receive(
     let mut tick = tokio::time::interval(period);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut batch: Vec<Item> = Vec::new();
+    let mut catch_up = CatchUp::new(receivers.len());
+    // Once stopping: the stop instant (epoch ns, as source timestamps), when, and what streamed.
+    let mut stopped: Option<(i64, std::time::Instant, Vec<bool>)> = None;
     loop {
-        let stopping = tokio::select! {
-            biased;
-            _ = stop.changed() => true,
-            _ = tick.tick() => false,
-        };
+        if stopped.is_none() {
+            let stop_now = tokio::select! {
+                biased;
+                _ = stop.changed() => true,
+                _ = tick.tick() => false,
+            };
+            if stop_now {
+                stopped = Some((now_ns() as i64, std::time::Instant::now(), catch_up.streaming()));
+            }
+        } else {
+            tick.tick().await;
+        }
         for (i, r) in receivers.iter().enumerate() {
+            let (mut samples, mut newest_source_ns) = (0u32, None);
             loop {
                 r.reader.drain_read_notifications();
                 match r.reader.try_take_one() {
                     Ok(Some(sample)) => {
                         let info = MessageInfo::from(&sample);
                         gaps[i].see(info.publisher_gid(), info.sequence_number());
+                        samples = samples.saturating_add(1);
+                        newest_source_ns = info.source_timestamp().map(|t| t.to_nanos()).max(newest_source_ns);
                         report.taken += 1;
                         let log_time_ns = info
                             .received_timestamp()
@@ -115,6 +179,7 @@ pub async fn receive(
                     }
                 }
             }
+            catch_up.round(i, samples, newest_source_ns);
         }
         if !batch.is_empty() {
             let cap = batch.len().max(16);
@@ -137,8 +202,13 @@ pub async fn receive(
                 }
             }
         }
-        if stopping {
-            break;
+        if let Some((stop_ns, since, streaming)) = &stopped {
+            let waited = since.elapsed();
+            let done = catch_up.caught_up(streaming, *stop_ns);
+            if done || waited >= CATCH_UP_LIMIT {
+                report.catch_up = Some((waited, done));
+                break;
+            }
         }
     }
     report.not_handed_over += batch.len() as u64;
@@ -161,6 +231,26 @@ mod tests {
             g.see(p, s);
         }
         assert_eq!(g.missing, 2 + 1, "a joined at 5 (not a gap), skipped 7-8; b skipped 3; a duplicate is no gap");
+    }
+
+    #[test]
+    fn a_stop_waits_for_the_streaming_topics_only() {
+        let mut c = CatchUp::new(3);
+        // Topic 0 streams, 1 gave one sample (sporadic), 2 streams without source timestamps.
+        for round in 0..4 {
+            c.round(0, 50, Some(1_000 + round));
+            c.round(1, u32::from(round == 1), Some(500));
+            c.round(2, 50, None);
+        }
+        let streaming = c.streaming();
+        assert_eq!(streaming, [true, false, true]);
+        assert!(!c.caught_up(&streaming, 2_000), "topic 0 has nothing stamped at the stop yet");
+        c.round(0, 10, Some(1_999));
+        assert!(!c.caught_up(&streaming, 2_000));
+        c.round(0, 10, Some(2_001));
+        assert!(c.caught_up(&streaming, 2_000));
+        c.round(0, 0, None);
+        assert!(c.caught_up(&streaming, 2_000), "what was seen stays seen");
     }
 
     #[test]
