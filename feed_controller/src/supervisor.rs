@@ -543,8 +543,10 @@ impl Supervisor {
         }
         let friction_v = self.friction_command_v(active, &ahead);
         let thrust_v = self.thrust.command_v(position_m);
-        // The bottom as the lips leave it: this sample's position is cut into it.
-        self.thrust.turn(position_m, period_s);
+        // The bottom as the lips leave it: this sample's position is cut into it. The lips turn
+        // by whole periods (lost samples included), not by the stamps' spacing: its last bits
+        // differ between a node's stamps and feed_sim's, and the chip's bins would follow them.
+        self.thrust.turn(position_m, f64::from(missing + 1) * self.config.period_s);
         let compensation_v = friction_v + thrust_v;
         let law_command_v = if law.command_v.is_finite() { law.command_v + compensation_v } else { 0.0 };
         if self.pending_bumpless {

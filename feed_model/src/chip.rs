@@ -39,6 +39,13 @@ impl Chip {
         Chip { surface: [surface; BOTTOM_BINS], angle_bins: 0.0, deepest_in_bin: surface }
     }
 
+    /// A fresh workpiece under the same spindle: a flat surface at `surface`, the lips at the
+    /// angle they have (the spindle turns on; feed_sim and a node whose workpiece was replaced
+    /// while running then cut alike).
+    pub fn fresh_workpiece(&self, surface: f64) -> Chip {
+        Chip { angle_bins: self.angle_bins, ..Chip::flat(surface) }
+    }
+
     /// The chip thickness the lips cut with the tip at `x`: its depth beyond the surface the
     /// previous lip left at their angle (0 when withdrawn behind it).
     pub fn thickness(&self, x: f64) -> f64 {
@@ -140,6 +147,16 @@ mod tests {
         let (x, h_before) = feed(&mut chip, x, 0.002, LIP_PERIOD_S - 3.0 * DT_S);
         let (_, h_after) = feed(&mut chip, x, 0.002, 6.0 * DT_S);
         assert!(h_before - h_after > 4e-6, "{h_before} → {h_after}");
+    }
+
+    #[test]
+    fn a_fresh_workpiece_is_flat_under_the_same_spindle_angle() {
+        let mut chip = Chip::flat(0.0);
+        let (x, _) = feed(&mut chip, 0.0, 0.002, 0.123);
+        let fresh = chip.fresh_workpiece(0.01);
+        assert_eq!(fresh.angle_bins, chip.angle_bins);
+        assert_eq!(fresh.deepest(), 0.01);
+        assert_eq!(fresh.thickness(x), 0.0, "the tip is before the new surface");
     }
 
     #[test]

@@ -267,7 +267,7 @@ impl Plant {
         // Another workpiece (or the same moved) is a fresh one.
         let w = (&config.workpiece, &self.config.workpiece);
         if (w.0.surface_m, w.0.thickness_m) != (w.1.surface_m, w.1.thickness_m) {
-            self.cut = config.workpiece.undrilled();
+            self.cut = self.cut.fresh_workpiece(config.workpiece.surface_m);
         }
         self.config = config.clone();
         Ok(())
