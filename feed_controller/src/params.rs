@@ -6,8 +6,8 @@
 //! two cycles at no cost to the loop. A rejected set changes nothing.
 
 use feed_model::{FeedModel, Millimetre};
-use feed_params::spec::{array, choice, double, flag};
-use feed_params::{ParamError, ParamSet, ParamSpec, ParamTable, Range, Value};
+use feed_params::spec::{array, choice, double, flag, integer};
+use feed_params::{ParamError, ParamSet, ParamTable, Range, Value};
 
 use crate::design::{Complex, DesignError, PlantModel};
 use crate::law::friction_compensation::{FrictionCompensationConfig, FrictionCompensationMode};
@@ -162,14 +162,7 @@ pub static PARAMS: ParamTable = ParamTable {
             "Drill cycle: cancel the drilling thrust with the regenerative chip model while the cycle cuts (the controller cuts its own copy of the hole's bottom with the measured positions; thrust learnt while feeding, faded with the chip in the dwell; the friction compensation's adaptation held meanwhile). Without it the ESO alone leaves the feed to chatter against the chip's stiffness. Takes effect from the next goal; drill.yaml turns it on."),
         double("drill.spindle_speed_rpm", 600.0, Range::DoubleAbove { min: 0.0, max: 1e6 }, "rpm",
             "Drill cycle, thrust compensation: the spindle speed (each lip cuts the chip the previous one left 60 / (rpm · lips) s earlier); set it to the spindle's."),
-        ParamSpec {
-            name: "drill.cutting_lips",
-            default: Value::Integer(2),
-            range: Range::Integer { min: 1, max: 16 },
-            unit: "",
-            description: "Drill cycle, thrust compensation: cutting lips of the drill (2: a twist drill).",
-            runtime: true,
-        },
+        integer("drill.cutting_lips", 2, 1, 16, "", "Drill cycle, thrust compensation: cutting lips of the drill (2: a twist drill)."),
         double("drill.thrust_feed_exponent", 0.8, Range::Double { min: 0.0, max: 3.0 }, "1",
             "Drill cycle, thrust compensation: n of thrust ∝ chip^n (Shaw and Oxford's drilling thrust relation: 0.8)."),
         double("drill.thrust_adaptation_rate", 20.0, Range::Double { min: 0.0, max: 1e5 }, "1/s",

@@ -157,6 +157,15 @@ pub mod spec {
         ParamSpec { name, default: Value::Double(default), range, unit, description, runtime: false }
     }
 
+    pub const fn integer(name: &'static str, default: i64, min: i64, max: i64, unit: &'static str, description: &'static str) -> ParamSpec {
+        ParamSpec { name, default: Value::Integer(default), range: Range::Integer { min, max }, unit, description, runtime: true }
+    }
+
+    /// [`integer`], read once at start-up.
+    pub const fn integer_start_only(name: &'static str, default: i64, min: i64, max: i64, unit: &'static str, description: &'static str) -> ParamSpec {
+        ParamSpec { name, default: Value::Integer(default), range: Range::Integer { min, max }, unit, description, runtime: false }
+    }
+
     pub const fn array(name: &'static str, default: &'static [f64], range: Range, unit: &'static str, description: &'static str) -> ParamSpec {
         ParamSpec { name, default: Value::DoubleArray(Cow::Borrowed(default)), range, unit, description, runtime: true }
     }

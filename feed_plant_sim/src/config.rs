@@ -3,7 +3,7 @@
 use std::borrow::Cow;
 
 use feed_model::{FeedModel, Metre};
-use feed_params::spec::{double, double_start_only};
+use feed_params::spec::{double, double_start_only, integer, integer_start_only};
 use feed_params::{ParamSet, ParamSpec, ParamTable, Range, Value};
 
 use crate::workpiece::Workpiece;
@@ -66,14 +66,7 @@ pub static PARAMS: ParamTable = ParamTable {
         feed_model::params::COMMAND_LIMIT_V,
         double("quantization", 1e-6, Range::Double { min: 0.0, max: 0.01 }, "m", "position measurement step (encoder resolution); 0 = off"),
         double("noise_stddev_m", 0.0, Range::Double { min: 0.0, max: 0.01 }, "m", "standard deviation of seeded Gaussian position-measurement noise (added before quantisation); 0 = off"),
-        ParamSpec {
-            name: "noise_seed",
-            default: Value::Integer(1),
-            range: Range::Integer { min: 0, max: i64::MAX },
-            unit: "",
-            description: "seed of the measurement-noise generator: the same seed gives the same noise bits",
-            runtime: false,
-        },
+        integer_start_only("noise_seed", 1, 0, i64::MAX, "", "seed of the measurement-noise generator: the same seed gives the same noise bits"),
         double("stroke.min_m", -0.1, Range::Double { min: -10.0, max: 10.0 }, "m", "lower end stop (inelastic: position clamped, motion into the stop zeroed)"),
         double("stroke.max_m", 0.1, Range::Double { min: -10.0, max: 10.0 }, "m", "upper end stop (inelastic: position clamped, motion into the stop zeroed)"),
         double_start_only("initial_position_m", 0.0, Range::Double { min: -10.0, max: 10.0 }, "m", "position at start and after reset; strictly inside the stroke"),
@@ -87,32 +80,11 @@ pub static PARAMS: ParamTable = ParamTable {
         double("drilling.variation", 0.0, Range::Double { min: 0.0, max: 1.0 }, "", "hard spots: relative thrust variation along the depth, seeded, piecewise linear (0 = uniform material)"),
         double("drilling.variation_length_m", 0.001, Range::DoubleAbove { min: 0.0, max: 1.0 }, "m", "hard spots: spacing of the variation's knots along the depth"),
         double("drilling.spindle_speed_rpm", 600.0, Range::DoubleAbove { min: 0.0, max: 1e6 }, "rpm", "spindle speed: each cutting lip cuts the chip the previous one left one lip pitch earlier (600 rpm, 2 lips and 2 mm/s: 0.1 mm per lip, 0.2 mm/rev, a titanium feed)"),
-        ParamSpec {
-            name: "drilling.cutting_lips",
-            default: Value::Integer(2),
-            range: Range::Integer { min: 1, max: 16 },
-            unit: "",
-            description: "cutting lips of the drill (2: a twist drill): the chip thickness is the tip's depth beyond the bottom the previous lip left, one revolution / lips earlier",
-            runtime: true,
-        },
-        ParamSpec {
-            name: "drilling.variation_seed",
-            default: Value::Integer(1),
-            // 32 bits are plenty of materials, and keep range + 1 representable for clients.
-            range: Range::Integer { min: 0, max: u32::MAX as i64 },
-            unit: "",
-            description: "hard spots: seed of the variation (the same seed gives the same material)",
-            runtime: true,
-        },
+        integer("drilling.cutting_lips", 2, 1, 16, "", "cutting lips of the drill (2: a twist drill): the chip thickness is the tip's depth beyond the bottom the previous lip left, one revolution / lips earlier"),
+        // 32 bits are plenty of materials, and keep range + 1 representable for clients.
+        integer("drilling.variation_seed", 1, 0, u32::MAX as i64, "", "hard spots: seed of the variation (the same seed gives the same material)"),
         double("command_delay_s", 0.0, Range::Double { min: 0.0, max: 1.0 }, "s", "each command takes effect this long after its sample (the previous one holds until then), as a real drive applies it after transport and compute delay; below one period; 0 = at the sample. feed_sim and lockstep; the realtime node applies each command from its measured arrival instead"),
-        ParamSpec {
-            name: "substeps",
-            default: Value::Integer(10),
-            range: Range::Integer { min: 1, max: 1000 },
-            unit: "",
-            description: "internal sub-steps per period for the friction and end-stop nonlinearities (the linear part is exact at any count)",
-            runtime: true,
-        },
+        integer("substeps", 10, 1, 1000, "", "internal sub-steps per period for the friction and end-stop nonlinearities (the linear part is exact at any count)"),
         double("command_timeout_s", 0.05, Range::Double { min: 0.0, max: 60.0 }, "s", "the node applies 0 V when no command arrived for this long; 0 = never time out"),
         double_start_only("duration_s", 0.0, Range::Double { min: 0.0, max: 1e9 }, "s", "the node stops cleanly after this much plant time (either mode); 0 = run until stopped"),
         double("lockstep_resend_s", 0.5, Range::DoubleAbove { min: 0.0, max: 60.0 }, "s", "lockstep: re-publish the current sample when its command has not come within this long"),

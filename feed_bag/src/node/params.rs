@@ -5,6 +5,7 @@ use super::io::KNOWN_TYPES;
 use super::RecorderError;
 use crate::BagOptions;
 use feed_msgs::topics::{self, TopicSpec};
+use feed_params::spec::integer_start_only;
 use feed_params::{ParamSet, ParamSpec, ParamTable, Range, Value};
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
@@ -40,14 +41,7 @@ pub static PARAMS: ParamTable = ParamTable {
             description: "A chunk is closed, written and fsynced once it spans this long, or once the topics are quiet this long: a killed recorder (or a power cut) loses at most this much. At least 1 ms.",
             runtime: false,
         },
-        ParamSpec {
-            name: "split_max_bytes",
-            default: Value::Integer(0),
-            range: Range::Integer { min: 0, max: i64::MAX },
-            unit: "B",
-            description: "Start a new .mcap file once the current one holds this many bytes (checked at chunk boundaries); 0 = never split by size.",
-            runtime: false,
-        },
+        integer_start_only("split_max_bytes", 0, 0, i64::MAX, "B", "Start a new .mcap file once the current one holds this many bytes (checked at chunk boundaries); 0 = never split by size."),
         ParamSpec {
             name: "split_max_duration_s",
             default: Value::Double(0.0),
