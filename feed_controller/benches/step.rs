@@ -12,6 +12,7 @@ use std::time::Instant;
 
 use feed_controller::law::mrac::{MracPaper, MracRd3};
 use feed_controller::law::pole_placement::PolePlacement;
+use feed_controller::law::thrust_compensation::{ThrustCompensationConfig, ThrustCompensator};
 use feed_controller::law::{ControlLaw, ReferenceMm};
 use feed_controller::params::ControllerConfig;
 use feed_controller::reference::ReferenceProfile;
@@ -138,12 +139,37 @@ fn main() {
         time_supervisor(&format!("supervisor cycle, precision.yaml ({:<14})", controller.name()), &c, dt);
     }
 
+    // What a drill cycle adds while it cuts (drill.thrust_compensation).
+    for rate in [1000.0, 4000.0] {
+        time_thrust_compensation(rate);
+    }
+
     // The whole supervisor cycle (reference generator, three laws, saturation, output struct).
     for controller in [ControllerKind::PolePlacement, ControllerKind::Mrac] {
         let mut c = cfg;
         c.controller = controller;
         time_supervisor(&format!("supervisor cycle ({:<14}, 3 laws fed)", controller.name()), &c, dt);
     }
+}
+
+/// ns per step of the thrust compensation while feeding at 2 mm/s into a hole: its command,
+/// its adaptation, and cutting the sample into the controller's copy of the bottom.
+fn time_thrust_compensation(rate_hz: f64) {
+    let dt = 1.0 / rate_hz;
+    let mut c = ThrustCompensator::new(&ThrustCompensationConfig { enabled: true, ..ThrustCompensationConfig::default() });
+    c.start_hole(0.0, 0.002);
+    let (mut x, mut sum) = (1e-3, 0.0);
+    let start = Instant::now();
+    for _ in 0..STEPS {
+        let u = c.command_v(black_box(x));
+        c.adapt(0.01, x, dt);
+        c.turn(x, dt);
+        x += 0.002 * dt;
+        sum += u;
+    }
+    black_box(sum);
+    let name = format!("thrust compensation while cutting, {rate_hz} Hz");
+    println!("{name:<40} {:>7.1} ns/step", start.elapsed().as_nanos() as f64 / STEPS as f64);
 }
 
 /// ns per `Supervisor::update` on the paper's sine over STEPS cycles.
