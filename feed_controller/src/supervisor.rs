@@ -285,6 +285,9 @@ impl Supervisor {
         }
         let thrust_changed = config.thrust_compensation != old.thrust_compensation;
         if thrust_changed {
+            if !config.thrust_compensation.enabled {
+                self.end_hole();
+            }
             self.thrust.reconfigure(&config.thrust_compensation);
         }
         if rate_changed {
@@ -507,6 +510,10 @@ impl Supervisor {
         if self.needs_align {
             self.align_all(y_mm);
         }
+        let phase = self.cycle.as_ref().filter(|c| !c.finished()).map(|c| c.phase());
+        if !phase.is_some_and(|p| p != Phase::Retract) {
+            self.end_hole();
+        }
         self.track_sample_period(time_s);
         let (r, ahead) = self.reference_mm(time_s, reference);
         if missing > 0 && missing <= MAX_BRIDGED_PERIODS {
@@ -529,10 +536,6 @@ impl Supervisor {
             ActiveLaw::MracPaper => paper,
             ActiveLaw::MracRd3 => rd3,
         };
-        let phase = self.cycle.as_ref().filter(|c| !c.finished()).map(|c| c.phase());
-        if !phase.is_some_and(|p| p != Phase::Retract) {
-            self.thrust.end_hole();
-        }
         // While the lips cut, the residual is thrust: learnt by the thrust model, not as friction.
         let cutting = self.thrust.cutting(position_m);
         if !cutting {
@@ -647,6 +650,20 @@ impl Supervisor {
         if self.last_applied_v.abs() < self.config.model.command_limit_v {
             self.friction.adapt(sigma, motion_sign(r.velocity, r.acceleration), self.config.period_s);
         }
+    }
+
+    /// The thrust compensation stops (the cycle left the hole, or it was switched off). Its last
+    /// value goes over to the extended-state observer's disturbance estimate, with the inputs its
+    /// pending step accounts, so that the command goes on without a step and the observer then
+    /// follows the thrust as it goes: dropped at once, the 1.5 V counted twice for a moment (by
+    /// the bumpless offset and by the observer, which saw the net input jump) and lunged the axis
+    /// 0.25 mm into the material.
+    fn end_hole(&mut self) {
+        if self.last_thrust_v != 0.0 {
+            self.pole_placement.reattribute_input_v(self.last_thrust_v);
+            self.last_thrust_v = 0.0;
+        }
+        self.thrust.end_hole();
     }
 
     /// The measurement's continuity is lost (its source's clock stepped, the node resynchronised

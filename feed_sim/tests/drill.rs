@@ -84,6 +84,41 @@ fn without_the_thrust_compensation_the_feed_chatters_against_the_chip() {
     }
 }
 
+/// Switched off in the middle of the feed, the thrust compensation's last value goes over to the
+/// observer, so the command has no step (dropped at once, it lunged the axis 0.25 mm into the
+/// material: the bumpless offset and the observer both supplied the thrust). What remains is the
+/// feed losing the compensation of the chip's stiffness: 0.062 mm while the chatter settles,
+/// against 0.009 mm in a feed that never had it (0.040 mm with the friction adaptation off).
+#[test]
+fn switching_the_thrust_compensation_off_mid_feed_does_not_lunge() {
+    let worst_from_3_s = |sets: Vec<String>, at: Vec<String>| {
+        let args = SimArgs {
+            params_files: vec![params_file("precision.yaml"), params_file("drill.yaml")],
+            sets: [vec!["feed_plant_sim.workpiece.thickness_m=0.05".to_string()], sets].concat(),
+            at,
+            cycle_yaml: Some(BLIND.into()),
+            ..SimArgs::default()
+        };
+        let mut worst_m = 0.0f64;
+        let run = feed_sim::run(&SimSetup::from_args(&args).unwrap(), |s| {
+            if (3.0..3.5).contains(&s.output.time_s) {
+                worst_m = worst_m.max(s.output.tracking_error_m.abs());
+            }
+        })
+        .unwrap();
+        (worst_m, run.summary.cycle.expect("a cycle summary"))
+    };
+    let (switched_m, c) = worst_from_3_s(vec![], vec!["3:feed_controller.drill.thrust_compensation=false".into()]);
+    let (never_m, _) = worst_from_3_s(vec!["feed_controller.drill.thrust_compensation=false".into()], vec![]);
+    println!(
+        "thrust compensation off at 3 s: |r − y| ≤ {:.4} mm over the next 0.5 s; never on: {:.4} mm",
+        switched_m * 1e3,
+        never_m * 1e3
+    );
+    assert!(c.success && c.max_overshoot <= 0.05e-3, "{c:?}");
+    assert!(switched_m <= 0.08e-3, "{switched_m} m against {never_m} m");
+}
+
 /// Where the axis comes to rest at the bottom is chaotic (stick-slip under the encoder's 1 µm
 /// steps): the same goal arriving at another instant, its times rounding differently, ends
 /// elsewhere. So every friction level is judged over 150 arrival instants, ×2 included (its feed

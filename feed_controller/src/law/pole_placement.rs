@@ -336,6 +336,18 @@ impl PolePlacement {
         self.eso_estimate[2]
     }
 
+    /// A compensation of `compensation_v` [V] the net input no longer subtracts: from now on it is
+    /// part of the lumped disturbance, and the pending observer step's inputs are counted as the
+    /// new net input counts them (`u + c`, `d̂ + c`: the same `u − d̂`, so nothing jumps).
+    pub fn reattribute_input_v(&mut self, compensation_v: f64) {
+        if !compensation_v.is_finite() {
+            return;
+        }
+        self.eso_estimate[2] += compensation_v;
+        self.u_prev_v += compensation_v;
+        self.u_prev_prev_v += compensation_v;
+    }
+
     /// The position [mm] the ESO's model predicts at the next sample under the commands applied
     /// (NaN before a command was applied to this sample): where a plan for the next period
     /// assumes the axis will be.
