@@ -161,9 +161,7 @@ fn time_thrust_compensation(rate_hz: f64) {
     let (mut x, mut sum) = (1e-3, 0.0);
     let start = Instant::now();
     for _ in 0..STEPS {
-        let u = c.command_v(black_box(x));
-        c.adapt(0.01, x, dt);
-        c.turn(x, dt);
+        let u = c.update(black_box(x), Some(0.01), dt, dt).command_v;
         x += 0.002 * dt;
         sum += u;
     }

@@ -536,20 +536,18 @@ impl Supervisor {
             ActiveLaw::MracPaper => paper,
             ActiveLaw::MracRd3 => rd3,
         };
+        // The lips turn by whole periods (lost samples included), not by the stamps' spacing:
+        // its last bits differ between a node's stamps and feed_sim's, and the chip's bins would
+        // follow them.
+        let dt = self.config.period_s;
+        let feeding_residual_v = (phase == Some(Phase::Feed)).then(|| self.pole_placement.disturbance_estimate_v());
+        let thrust = self.thrust.update(position_m, feeding_residual_v, dt, f64::from(missing + 1) * dt);
         // While the lips cut, the residual is thrust: learnt by the thrust model, not as friction.
-        let cutting = self.thrust.cutting(position_m);
-        if !cutting {
+        if !thrust.cutting {
             self.adapt_friction(active, &r, y_mm, &law);
         }
-        if phase == Some(Phase::Feed) {
-            self.thrust.adapt(self.pole_placement.disturbance_estimate_v(), position_m, self.config.period_s);
-        }
         let friction_v = self.friction_command_v(active, &ahead);
-        let thrust_v = self.thrust.command_v(position_m);
-        // The bottom as the lips leave it: this sample's position is cut into it. The lips turn
-        // by whole periods (lost samples included), not by the stamps' spacing: its last bits
-        // differ between a node's stamps and feed_sim's, and the chip's bins would follow them.
-        self.thrust.turn(position_m, f64::from(missing + 1) * self.config.period_s);
+        let thrust_v = thrust.command_v;
         let compensation_v = friction_v + thrust_v;
         let law_command_v = if law.command_v.is_finite() { law.command_v + compensation_v } else { 0.0 };
         if self.pending_bumpless {

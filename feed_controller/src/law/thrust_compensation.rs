@@ -45,7 +45,17 @@ impl Default for ThrustCompensationConfig {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Hole {
     bottom: Chip,
-    nominal_chip_m: f64,
+    /// The goal's feed rate: its chip per lip pitch is the nominal one.
+    feed_rate_m_s: f64,
+}
+
+/// What one sample of the compensation gives the supervisor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThrustStep {
+    /// The compensation for the coming period [V].
+    pub command_v: f64,
+    /// Whether the tip cuts (the friction adaptation is held then).
+    pub cutting: bool,
 }
 
 /// The compensator: configuration, the hole of the running cycle and the learnt thrust.
@@ -75,10 +85,7 @@ impl ThrustCompensator {
     /// `feed_rate_m_s` (the goal's): nothing learnt yet.
     pub fn start_hole(&mut self, surface_m: f64, feed_rate_m_s: f64) {
         self.thrust_v = 0.0;
-        self.hole = self.config.enabled.then(|| Hole {
-            bottom: Chip::flat(surface_m),
-            nominal_chip_m: feed_rate_m_s * self.config.lip_period_s,
-        });
+        self.hole = self.config.enabled.then(|| Hole { bottom: Chip::flat(surface_m), feed_rate_m_s });
     }
 
     /// The cycle left the hole (retract, abort, cancel): no compensation until the next.
@@ -95,44 +102,35 @@ impl ThrustCompensator {
     /// The chip's share of the nominal thrust with the tip at `position_m`, `(c / c_nom)^n`
     /// (0 outside a hole or withdrawn behind its bottom).
     fn engagement(&self, position_m: f64) -> f64 {
-        match &self.hole {
-            Some(h) if h.nominal_chip_m > 0.0 => {
-                let chip = h.bottom.thickness(position_m);
-                if chip > 0.0 { (chip / h.nominal_chip_m).powf(self.config.feed_exponent) } else { 0.0 }
-            }
-            _ => 0.0,
-        }
+        let Some(h) = &self.hole else { return 0.0 };
+        let nominal_chip_m = h.feed_rate_m_s * self.config.lip_period_s;
+        let chip = h.bottom.thickness(position_m);
+        if chip > 0.0 && nominal_chip_m > 0.0 { (chip / nominal_chip_m).powf(self.config.feed_exponent) } else { 0.0 }
     }
 
-    /// Whether the tip at `position_m` cuts (the friction adaptation is held then).
-    pub fn cutting(&self, position_m: f64) -> bool {
-        self.engagement(position_m) > 0.0
-    }
-
-    /// The compensation for the coming period with the tip at `position_m` [V].
+    /// The compensation for the coming period with the tip at `position_m` [V], nothing changed
+    /// (the plan for the next period).
     pub fn command_v(&self, position_m: f64) -> f64 {
         self.thrust_v * self.engagement(position_m)
     }
 
-    /// One adaptation step while feeding: the ESO's residual `residual_v` [V] at the tip
-    /// position `position_m`, over `dt_s`. A non-finite residual is ignored.
-    pub fn adapt(&mut self, residual_v: f64, position_m: f64, dt_s: f64) {
-        if !residual_v.is_finite() {
-            return;
+    /// One sample with the tip measured at `position_m`: while feeding, one adaptation step over
+    /// `period_s` on the ESO's residual (`feeding_residual_v`; a non-finite one is ignored); the
+    /// compensation for the coming period; then the sample cut into the controller's copy of the
+    /// bottom, the lips turning for `turn_s`.
+    pub fn update(&mut self, position_m: f64, feeding_residual_v: Option<f64>, period_s: f64, turn_s: f64) -> ThrustStep {
+        let share = self.engagement(position_m);
+        if let Some(residual_v) = feeding_residual_v.filter(|r| r.is_finite()) {
+            self.thrust_v = (self.thrust_v + self.config.adaptation_rate * period_s * residual_v * share).clamp(0.0, self.config.max_v);
         }
-        let regressor = self.engagement(position_m);
-        self.thrust_v = (self.thrust_v + self.config.adaptation_rate * dt_s * residual_v * regressor).clamp(0.0, self.config.max_v);
-    }
-
-    /// The lips turned for `dt_s` with the tip measured at `position_m`: the controller's copy of
-    /// the bottom is cut as the plant's.
-    pub fn turn(&mut self, position_m: f64, dt_s: f64) {
+        let step = ThrustStep { command_v: self.thrust_v * share, cutting: share > 0.0 };
         let lip_period_s = self.config.lip_period_s;
         if let Some(h) = self.hole.as_mut() {
-            if position_m.is_finite() && dt_s > 0.0 {
-                h.bottom.turn(position_m, dt_s, lip_period_s);
+            if position_m.is_finite() && turn_s > 0.0 {
+                h.bottom.turn(position_m, turn_s, lip_period_s);
             }
         }
+        step
     }
 }
 
@@ -149,9 +147,10 @@ mod tests {
     fn feed(c: &mut ThrustCompensator, mut x: f64, t_s: f64, true_v: f64) -> f64 {
         for _ in 0..(t_s / DT).round() as usize {
             let residual = true_v * c.engagement(x) - c.command_v(x);
-            c.adapt(residual, x, DT);
+            // The residual of this sample, the sample one feed step on cut into the bottom.
+            c.update(x, Some(residual), DT, 0.0);
             x += 0.002 * DT;
-            c.turn(x, DT);
+            c.update(x, None, DT, DT);
         }
         x
     }
@@ -167,7 +166,7 @@ mod tests {
         // plant's; the residual it leaves is what matters, and it is gone.
         assert!((c.engagement(x) - 1.0).abs() < 0.03, "{}", c.engagement(x));
         assert!((c.command_v(x) - 1.5 * c.engagement(x)).abs() < 0.01, "{}", c.command_v(x));
-        assert!(c.cutting(x) && !c.cutting(x - 1e-3));
+        assert!(c.update(x, None, DT, 0.0).cutting && !c.update(x - 1e-3, None, DT, 0.0).cutting);
     }
 
     #[test]
@@ -177,15 +176,15 @@ mod tests {
         let x = feed(&mut c, 0.0199, 1.0, 1.5);
         let learnt = c.thrust_v();
         for _ in 0..25 {
-            c.turn(x, DT);
+            c.update(x, None, DT, DT);
         }
         let half = c.command_v(x);
         assert!(half > 0.3 * learnt && half < 0.8 * learnt, "{half}");
         for _ in 0..26 {
-            c.turn(x, DT);
+            c.update(x, None, DT, DT);
         }
         assert!(c.command_v(x) < 1e-6, "sparked out: {}", c.command_v(x));
-        assert_eq!(c.thrust_v(), learnt, "the dwell learns nothing (no adapt calls)");
+        assert_eq!(c.thrust_v(), learnt, "the dwell learns nothing (no residual given)");
     }
 
     #[test]
@@ -195,7 +194,7 @@ mod tests {
         c.start_hole(0.02, 0.002);
         let x = feed(&mut c, 0.0199, 2.0, 50.0);
         assert_eq!(c.thrust_v(), CONFIG.max_v);
-        c.adapt(f64::NAN, x, DT);
+        c.update(x, Some(f64::NAN), DT, 0.0);
         assert_eq!(c.thrust_v(), CONFIG.max_v);
         c.end_hole();
         assert_eq!((c.command_v(x), c.thrust_v()), (0.0, 0.0));
