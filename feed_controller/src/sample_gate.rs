@@ -33,6 +33,7 @@
 use crate::design::PlantModel;
 use crate::reference::Stroke;
 use feed_model::{LengthUnit, Millimetre};
+use feed_msgs::builtin_interfaces::Time;
 
 /// The bounds a sample is checked against (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -146,6 +147,28 @@ struct Seen {
     /// From the step before it; NaN when unknown.
     velocity_m_s: f64,
     interval_s: f64,
+}
+
+/// Seconds on one clock, counted from the first time given, in whole nanoseconds.
+///
+/// The system clock's stamps are 1.8·10⁹ s: as f64 seconds they resolve only 0.24 µs. A
+/// real-time loop's reference then moved by up to 0.15 µm on the paper's sine, and its times
+/// differed from feed_sim's (whose stamps count from 0) in the last bits, which the encoder's
+/// 1 µm steps amplify into another trajectory: feed_sim replaying the loop's own command timing
+/// could not reproduce precision.yaml's µm. Counted from the first sample, the node's times are
+/// feed_sim's to the bit. The gate only ever compares times of one clock, or the difference of
+/// two clocks with its learnt latency, so each clock's origin is its own.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Timeline {
+    origin_ns: Option<i64>,
+}
+
+impl Timeline {
+    /// `nanos` [ns on the clock] in seconds since the first time this timeline was given.
+    pub fn seconds(&mut self, nanos: i64) -> f64 {
+        let origin_ns = *self.origin_ns.get_or_insert(nanos);
+        Time::from_nanos(nanos.saturating_sub(origin_ns)).to_secs_f64()
+    }
 }
 
 /// The plausibility check's state: the last accepted sample and a run of consistent refusals.
@@ -334,6 +357,24 @@ mod tests {
     use crate::params::ControllerConfig;
 
     const DT: f64 = 1e-3;
+
+    #[test]
+    fn epoch_stamps_become_the_times_feed_sim_counts_from_zero() {
+        // A run started at an epoch time: as f64 seconds its stamps are 0.24 µs apart at best.
+        let start_ns = 1_797_000_000_123_456_789_i64;
+        let mut timeline = Timeline::default();
+        let mut worst_epoch_error_s = 0.0f64;
+        for k in 0..20_000_i64 {
+            let stamp_ns = start_ns + k * 1_000_000;
+            let sim_s = Time::from_nanos(k * 1_000_000).to_secs_f64();
+            assert_eq!(timeline.seconds(stamp_ns).to_bits(), sim_s.to_bits(), "sample {k}");
+            let epoch_s = Time::from_nanos(stamp_ns).to_secs_f64() - Time::from_nanos(start_ns).to_secs_f64();
+            worst_epoch_error_s = worst_epoch_error_s.max((epoch_s - sim_s).abs());
+        }
+        assert!(worst_epoch_error_s > 5e-8, "the epoch seconds were exact to {worst_epoch_error_s} s: the test shows nothing");
+        // Earlier times (a clock stepped back) are negative, not wrapped.
+        assert!((timeline.seconds(start_ns - 2_000_000) + 2e-3).abs() < 1e-15);
+    }
 
     fn limits() -> SampleLimits {
         let cfg = ControllerConfig::paper_defaults();

@@ -9,7 +9,7 @@ use super::params::{changes, tick_period};
 use crate::drill::{AbortReason, DrillResult, Outcome};
 use crate::messages::{self, CycleInfo};
 use crate::params::{initial_profile, ControllerConfig};
-use crate::sample_gate::{BacklogPace, SampleGate, Verdict};
+use crate::sample_gate::{BacklogPace, SampleGate, Timeline, Verdict};
 use crate::supervisor::{Fault, Supervisor, MAX_BRIDGED_PERIODS};
 use feed_msgs::builtin_interfaces::Time;
 use feed_msgs::msg::{DriveCommand, ReferenceProfile};
@@ -67,6 +67,9 @@ pub struct Node {
     rejected_references: u64,
     counters: Counters,
     gate: SampleGate,
+    /// The samples' stamps and the node's clock, each in seconds from its first reading.
+    stamps: Timeline,
+    node_time: Timeline,
     /// A timeout was signalled since the last sample.
     timed_out: bool,
     /// What /rosout was last told about the sample spacing and the MRAC guard.
@@ -100,12 +103,20 @@ impl Node {
             rejected_references: 0,
             counters: Counters::default(),
             gate,
+            stamps: Timeline::default(),
+            node_time: Timeline::default(),
             timed_out: false,
             period_mismatch: false,
             guard_trips: 0,
             drill_events,
             drill_goal: None,
         }
+    }
+
+    /// The node's clock now, on its timeline [s].
+    fn now_s(&mut self) -> f64 {
+        let now = self.clock.now();
+        self.node_time.seconds(now.to_nanos())
     }
 
     /// Tells /rosout when the sample spacing starts or stops disagreeing with rate_hz, and when
@@ -164,7 +175,8 @@ impl Node {
             Err(e) => return self.refuse_sample(&e.to_string()),
         };
         let stamp = msg.header.stamp;
-        let received_s = self.clock.now_secs();
+        let stamp_s = self.stamps.seconds(stamp.to_nanos());
+        let received_s = self.now_s();
         if let Some(last) = &self.last {
             if stamp == last.stamp && !self.timed_out {
                 // The lockstep plant re-sends when it waited too long: answer again, same command.
@@ -173,8 +185,8 @@ impl Node {
                 return;
             }
         }
-        let late = self.gate.lateness_s(stamp.to_secs_f64(), received_s) > self.late_after_s();
-        let (time_s, period_s) = match self.gate.check(stamp.to_secs_f64(), received_s, position_m) {
+        let late = self.gate.lateness_s(stamp_s, received_s) > self.late_after_s();
+        let (time_s, period_s) = match self.gate.check(stamp_s, received_s, position_m) {
             Verdict::Accepted { time_s, interval_s, resynced } => {
                 if resynced {
                     self.supervisor.restart_from_measurement();
@@ -189,7 +201,7 @@ impl Node {
         };
         if late {
             // The freshest there is (the loop waited for a newer one): the usual latency now.
-            self.gate.rebase_usual_latency_on(stamp.to_secs_f64(), received_s);
+            self.gate.rebase_usual_latency_on(stamp_s, received_s);
             self.log.debug(&format!("{} sample came late and none newer followed: its latency is the usual one now", JOINT_STATES.name));
         }
         if self.counters.refused_burst > 0 {
@@ -348,16 +360,18 @@ impl Node {
 
     /// `msg`'s lateness [s] when it is late enough that newer samples of a backlog may follow
     /// (more than the laws bridge), and its stamp [s].
-    fn late_sample(&self, msg: &JointState) -> Option<(f64, f64)> {
-        let stamp_s = msg.header.stamp.to_secs_f64();
-        let lateness_s = self.gate.lateness_s(stamp_s, self.clock.now_secs());
+    fn late_sample(&mut self, msg: &JointState) -> Option<(f64, f64)> {
+        let stamp_s = self.stamps.seconds(msg.header.stamp.to_nanos());
+        let received_s = self.now_s();
+        let lateness_s = self.gate.lateness_s(stamp_s, received_s);
         (messages::joint_position(msg).is_ok() && lateness_s > self.late_after_s()).then_some((lateness_s, stamp_s))
     }
 
     /// Late samples stamped up to `stamp_s` came at their source's pace: that lateness is the
     /// usual one now, so the next ones are judged at once.
     fn came_at_its_pace(&mut self, stamp_s: f64) {
-        self.gate.rebase_usual_latency_on(stamp_s, self.clock.now_secs());
+        let received_s = self.now_s();
+        self.gate.rebase_usual_latency_on(stamp_s, received_s);
         self.log.debug(&format!("{} samples come late at their source's own pace: that latency is the usual one now", JOINT_STATES.name));
     }
 
@@ -368,8 +382,8 @@ impl Node {
 
     /// The periodic measurement check.
     fn on_tick(&mut self) {
+        let now_s = self.now_s();
         let Some(last) = &self.last else { return };
-        let now_s = self.clock.now_secs();
         let age_s = now_s - last.received_s;
         if age_s <= self.config.measurement_timeout_s {
             return;
