@@ -27,7 +27,16 @@ impl AppliedCommand {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CommandTiming {
     pub period_s: f64,
+    /// The stamp of the first period's sample [ns]; those after it follow a period apart (on the
+    /// system clock; with use_sim_time they are /clock's). None in a trace that did not say.
+    #[serde(default)]
+    pub first_stamp_ns: Option<i64>,
     pub periods: Vec<AppliedCommand>,
+    /// The periods (indices into `periods`, ascending) whose sample no command answered: the
+    /// controller never ran its laws on it (it answered a newer one of a burst, or it had not
+    /// matched yet). A replay skips the controller there, as the node did.
+    #[serde(default)]
+    pub unanswered: Vec<usize>,
 }
 
 impl CommandTiming {
@@ -40,6 +49,29 @@ impl CommandTiming {
         let rest = first.unwrap_or(self.periods.len());
         (rest, &self.periods[rest..])
     }
+
+    /// Marks every period whose stamp is not among `answered_ns` (the stamps of the commands the
+    /// drive received) as unanswered. Needs `first_stamp_ns` (stamps a period apart from it).
+    pub fn mark_unanswered(&mut self, answered_ns: &[i64]) {
+        let (Some(first_ns), period_ns) = (self.first_stamp_ns, (self.period_s * 1e9).round() as i64) else { return };
+        let answered: std::collections::HashSet<i64> = answered_ns.iter().copied().collect();
+        self.unanswered = (0..self.periods.len()).filter(|&k| !answered.contains(&(first_ns + k as i64 * period_ns))).collect();
+    }
+
+    /// As [`CommandTiming::from_first_answer`], the loop closing at the sample stamped
+    /// `stamp_ns` instead: the controller's first (its first ControllerState), when its first
+    /// answers never reached the drive (they went out before the drive's subscription matched
+    /// the controller's publisher) and the controller had already run its laws on those samples.
+    /// None when the trace has no first stamp or `stamp_ns` is not one of its periods'.
+    pub fn from_stamp(&self, stamp_ns: i64) -> Option<(usize, &[AppliedCommand])> {
+        let period_ns = (self.period_s * 1e9).round() as i64;
+        let since_ns = stamp_ns.checked_sub(self.first_stamp_ns?)?;
+        if period_ns <= 0 || since_ns < 0 || since_ns % period_ns != 0 {
+            return None;
+        }
+        let rest = usize::try_from(since_ns / period_ns).ok().filter(|&k| k < self.periods.len())?;
+        Some((rest, &self.periods[rest..]))
+    }
 }
 
 #[cfg(test)]
@@ -49,11 +81,30 @@ mod tests {
     #[test]
     fn a_replay_starts_at_the_sample_the_first_command_answered() {
         let p = |lag, delay_s| AppliedCommand { lag, delay_s, planned: false };
-        let t = CommandTiming { period_s: 1e-3, periods: vec![AppliedCommand::NONE, AppliedCommand::NONE, AppliedCommand::NONE, p(1, 0.0004), p(0, 0.0002)] };
+        let t = CommandTiming {
+            period_s: 1e-3,
+            first_stamp_ns: Some(7_000_000),
+            periods: vec![AppliedCommand::NONE, AppliedCommand::NONE, AppliedCommand::NONE, p(1, 0.0004), p(0, 0.0002)],
+            unanswered: vec![],
+        };
         let (rest, periods) = t.from_first_answer();
         assert_eq!(rest, 2);
         assert_eq!(periods, &[AppliedCommand::NONE, p(1, 0.0004), p(0, 0.0002)]);
-        let none = CommandTiming { period_s: 1e-3, periods: vec![AppliedCommand::NONE; 3] };
+        let none = CommandTiming { period_s: 1e-3, first_stamp_ns: None, periods: vec![AppliedCommand::NONE; 3], unanswered: vec![] };
         assert_eq!(none.from_first_answer(), (3, &[][..]));
+        // The controller's first sample was the second period's: its answer was lost.
+        assert_eq!(t.from_stamp(8_000_000), Some((1, &t.periods[1..])));
+        assert_eq!(t.from_stamp(8_500_000), None, "not a period's stamp");
+        assert_eq!(t.from_stamp(6_000_000), None, "before the first period");
+        assert_eq!(t.from_stamp(12_000_000), None, "after the last period");
+        assert_eq!(none.from_stamp(8_000_000), None, "no first stamp recorded");
+    }
+
+    #[test]
+    fn the_periods_no_command_answered_are_marked() {
+        let mut t = CommandTiming { period_s: 1e-3, first_stamp_ns: Some(5_000_000), periods: vec![AppliedCommand::NONE; 5], unanswered: vec![] };
+        // Answers to the 2nd and 5th samples; one to a stamp not of this run changes nothing.
+        t.mark_unanswered(&[6_000_000, 9_000_000, 6_000_000, 123]);
+        assert_eq!(t.unanswered, vec![0, 2, 3]);
     }
 }

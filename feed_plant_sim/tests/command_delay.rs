@@ -119,6 +119,14 @@ mod realtime_loop {
         pub fn position_m(&self) -> f64 {
             self.core.plant().state().position_m
         }
+        /// The loop woke `late_ns` after period `k`'s deadline: it catches up the periods missed.
+        pub fn wake_late(&mut self, k: i64, late_ns: i64) -> i64 {
+            let (ring, outbox) = (&self.ring, &self.outbox);
+            let mut hand_over = |core: &mut LoopCore, k: i64| {
+                core.hand_over(k * PERIOD_NS, ring, outbox, k * PERIOD_NS, &mut |_| {});
+            };
+            self.core.after_wake(k, k * PERIOD_NS, k * PERIOD_NS + late_ns, None, &mut hand_over, &mut |_| {})
+        }
     }
 
     /// Equal to rounding (the delays come as integer ns).
@@ -211,4 +219,29 @@ fn an_answer_a_period_late_brings_its_plan_for_the_period_it_arrives_in() {
     let got = drive.position_m();
     assert!(close(got, expected.position_m), "{got} vs {}", expected.position_m);
     assert_eq!(drive.core.stats().planned, 1);
+}
+
+/// The delay trace (`delay_trace_file`) says what each period applied, held periods and a stall's
+/// catch-up included: a held plan is the plan (not its command), one period older each period.
+#[cfg(feature = "node")]
+#[test]
+fn the_delay_trace_records_held_plans_and_caught_up_periods() {
+    use feed_plant_sim::command_timing::AppliedCommand;
+    use realtime_loop::{Drive, PERIOD_NS};
+    let mut drive = Drive::new();
+    drive.core.record_timing(10);
+    drive.sample(0);
+    drive.answer(0, 2.0, 1.5, 100_000);
+    drive.step(0);
+    drive.sample(1);
+    drive.step(1); // no answer: sample 0's plan
+    drive.sample(2);
+    drive.step(2); // none still: the plan holds
+    // The loop wakes 2.5 periods late for period 3: periods 3 and 4 are caught up under the held plan.
+    let k = drive.wake_late(3, 2 * PERIOD_NS + PERIOD_NS / 2);
+    assert_eq!(k, 5);
+    let trace = drive.core.take_timing();
+    let a = |lag, delay_s, planned| AppliedCommand { lag, delay_s, planned };
+    assert_eq!(trace.periods, vec![a(0, 1e-4, false), a(1, 1e-4, true), a(2, 0.0, true), a(3, 0.0, true), a(4, 0.0, true)]);
+    assert_eq!(trace.first_stamp_ns, Some(0));
 }

@@ -74,13 +74,16 @@ impl SimRecorder {
         let t = step.stamp_ns as u64;
         let joint = topics::feed_joint_state(stamp, step.measured_m);
         self.put(self.joint_states, t, &joint)?;
-        let command = feed_controller::messages::drive_command(joint.header.stamp, &step.output);
-        self.put(self.command, t, &command)?;
-        let state = controller_state_msg(stamp, &step.output, self.cycle);
-        self.put(self.controller_state, t, &state)?;
+        // A replayed sample the DDS run's controller never answered has no command nor state.
+        if step.answered {
+            let command = feed_controller::messages::drive_command(joint.header.stamp, &step.output);
+            self.put(self.command, t, &command)?;
+            let state = controller_state_msg(stamp, &step.output, self.cycle);
+            self.put(self.controller_state, t, &state)?;
+            self.cycle += 1;
+        }
         let next = (step.plant_after.time_s * 1e9).round() as i64;
         self.put(self.clock, next as u64, &Clock { clock: Time::from_nanos(next) })?;
-        self.cycle += 1;
         Ok(())
     }
 

@@ -34,6 +34,9 @@ pub struct StepRecord {
     pub plant_after: PlantState,
     /// The drill cycle's phase after this cycle (none without a cycle).
     pub cycle_phase: Option<feed_controller::drill::Phase>,
+    /// Whether the controller ran on this sample. Not in a replayed period whose sample the DDS
+    /// run's controller never answered (`output` is then the last cycle's).
+    pub answered: bool,
 }
 
 /// The loop: supervisor + plant + the schedule of parameter changes.
@@ -48,6 +51,10 @@ pub struct ClosedLoop {
     sent_v: [f64; SENT_KEPT],
     /// And their plans for the period after (NaN: none).
     planned_v: [f64; SENT_KEPT],
+    /// The last cycle's output and its step (a replay skips the controller where the DDS run's
+    /// did not answer: the next cycle's period is then the time since this one).
+    last: Option<(ControllerOutput, u64)>,
+    next_unanswered: usize,
 }
 
 /// Commands kept for a replayed period that applies an earlier answer (`--delay-trace`); an
@@ -79,6 +86,8 @@ impl ClosedLoop {
             next_change: 0,
             sent_v: [0.0; SENT_KEPT],
             planned_v: [f64::NAN; SENT_KEPT],
+            last: None,
+            next_unanswered: 0,
         })
     }
 
@@ -129,10 +138,29 @@ impl ClosedLoop {
         let time_s = stamp_seconds(stamp_ns);
         self.apply_due_changes(time_s);
         let measured_m = self.plant.measured_position_m();
-        let output = self.supervisor.update(time_s, self.period_ns as f64 * 1e-9, measured_m);
         let k = self.step as usize;
-        self.sent_v[k % SENT_KEPT] = output.command_v;
-        self.planned_v[k % SENT_KEPT] = output.planned_command_v;
+        let unanswered = &self.setup.unanswered_cycles;
+        while unanswered.get(self.next_unanswered).is_some_and(|&u| u < k) {
+            self.next_unanswered += 1;
+        }
+        let answered = self.last.is_none() || unanswered.get(self.next_unanswered) != Some(&k);
+        let output = match &self.last {
+            Some((last, _)) if !answered => {
+                (self.sent_v[k % SENT_KEPT], self.planned_v[k % SENT_KEPT]) = (f64::NAN, f64::NAN);
+                last.clone()
+            }
+            _ => {
+                // The period since the last cycle, as a node measures it between two stamps.
+                let period_s = match self.last {
+                    Some((_, step)) if step + 1 != self.step => time_s - stamp_seconds(step as i64 * self.period_ns),
+                    _ => self.period_ns as f64 * 1e-9,
+                };
+                let output = self.supervisor.update(time_s, period_s, measured_m);
+                (self.sent_v[k % SENT_KEPT], self.planned_v[k % SENT_KEPT]) = (output.command_v, output.planned_command_v);
+                self.last = Some((output.clone(), self.step));
+                output
+            }
+        };
         let replayed = self.setup.command_timing.as_ref().and_then(|t| t.get(k)).copied();
         let plant_after = match replayed {
             // A DDS run's period: the answer it applied (this sample's or an earlier one, or
@@ -148,7 +176,7 @@ impl ClosedLoop {
         };
         self.step += 1;
         let cycle_phase = self.supervisor.cycle().map(|c| c.phase());
-        StepRecord { stamp_ns, measured_m, output, plant_after, cycle_phase }
+        StepRecord { stamp_ns, measured_m, output, plant_after, cycle_phase, answered }
     }
 }
 
@@ -188,11 +216,13 @@ pub fn run(setup: &SimSetup, mut on_step: impl FnMut(&StepRecord)) -> Result<Sim
     let mut done = 0;
     for k in 0..steps {
         let record = sim.step();
-        let time_s = stamp_seconds(record.stamp_ns);
-        // The series is pushed in time order with finite times: push cannot fail here.
-        let _ = series.note_controller(time_s, record.output.controller.name());
-        let _ = series.note_drill_phase(time_s, record.output.drill_phase.map_or("", |p| p.name()));
-        let _ = series.push(summary::sample_of(time_s, &record.output));
+        if record.answered {
+            let time_s = stamp_seconds(record.stamp_ns);
+            // The series is pushed in time order with finite times: push cannot fail here.
+            let _ = series.note_controller(time_s, record.output.controller.name());
+            let _ = series.note_drill_phase(time_s, record.output.drill_phase.map_or("", |p| p.name()));
+            let _ = series.push(summary::sample_of(time_s, &record.output));
+        }
         on_step(&record);
         last = Some(record.output);
         done = k + 1;

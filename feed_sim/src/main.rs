@@ -39,6 +39,9 @@ struct Cli {
     /// Replay a real-time DDS run's command timing: feed_plant_sim's `delay_trace_file` (which command each period applied and from when), from the sample its first command answered, instead of command_delay_s.
     #[arg(long = "delay-trace", value_name = "FILE.json")]
     delay_trace: Option<PathBuf>,
+    /// With --delay-trace: close the loop at the sample with this stamp [ns], the controller's first (its first ControllerState's stamp in the run's bag), instead of the sample its first applied command answered: for a run whose first answers never reached the drive.
+    #[arg(long = "delay-trace-from", value_name = "STAMP_NS", requires = "delay_trace")]
+    delay_trace_from: Option<i64>,
     /// Simulated time [s] (default 20; with --cycle the most the cycle may take, default 600).
     #[arg(long, value_name = "SECONDS")]
     duration: Option<f64>,
@@ -64,6 +67,7 @@ fn main() -> ExitCode {
         cycle_yaml: cli.cycle,
         cycle_after_s: cli.cycle_after,
         delay_trace: cli.delay_trace,
+        delay_trace_from_ns: cli.delay_trace_from,
     };
     let setup = match SimSetup::from_args(&args) {
         Ok(s) => s,

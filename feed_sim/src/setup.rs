@@ -69,6 +69,9 @@ pub struct SimSetup {
     /// With a trace: the periods its plant stood at 0 V before that sample, which this run's
     /// plant steps through before the loop closes.
     pub rest_periods: usize,
+    /// With a trace: the cycles (counted from that sample, ascending) whose sample no command
+    /// answered, where this run's controller does not run either.
+    pub unanswered_cycles: Vec<usize>,
 }
 
 /// With `--cycle` and no `--duration`: the most simulated time a cycle may take [s].
@@ -88,6 +91,8 @@ pub struct SimArgs {
     pub cycle_after_s: Option<f64>,
     /// `--delay-trace`: a feed_plant_sim `delay_trace_file` to replay.
     pub delay_trace: Option<PathBuf>,
+    /// `--delay-trace-from`: the replay's loop closes at the sample with this stamp [ns].
+    pub delay_trace_from_ns: Option<i64>,
 }
 
 /// The fields of a `feed_msgs/action/DrillCycle` goal as `ros2 action send_goal` takes them;
@@ -236,10 +241,24 @@ impl SimSetup {
             return Err(SetupError::Cycle(format!("--cycle-after {cycle_after_s}: a time >= 0 s")));
         }
         let replay = args.delay_trace.as_deref().map(|path| read_command_timing(path, &plant_params)).transpose()?;
-        let (rest_periods, command_timing) = match replay.as_ref().map(CommandTiming::from_first_answer) {
+        let start = match (&replay, args.delay_trace.as_deref(), args.delay_trace_from_ns) {
+            (Some(trace), Some(path), Some(stamp_ns)) => Some(trace.from_stamp(stamp_ns).ok_or_else(|| SetupError::DelayTrace {
+                path: path.display().to_string(),
+                reason: format!(
+                    "--delay-trace-from {stamp_ns}: not the stamp of one of its periods (the first is {:?} ns, {} periods of {} s)",
+                    trace.first_stamp_ns,
+                    trace.periods.len(),
+                    trace.period_s
+                ),
+            })?),
+            (Some(trace), _, _) => Some(trace.from_first_answer()),
+            (None, _, _) => None,
+        };
+        let (rest_periods, command_timing) = match start {
             Some((rest, periods)) => (rest, Some(periods.to_vec())),
             None => (0, None),
         };
+        let unanswered_cycles = replay.as_ref().map_or(Vec::new(), |t| t.unanswered.iter().filter_map(|k| k.checked_sub(rest_periods)).collect());
         Ok(SimSetup {
             controller_params,
             plant_params,
@@ -250,6 +269,7 @@ impl SimSetup {
             cycle_after_s,
             command_timing,
             rest_periods,
+            unanswered_cycles,
         })
     }
 }

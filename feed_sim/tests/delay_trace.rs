@@ -27,7 +27,7 @@ fn positions(sets: &[&str], trace: Option<std::path::PathBuf>) -> Vec<f64> {
 }
 
 fn periods(n: usize, lag: i32, delay_s: f64) -> CommandTiming {
-    CommandTiming { period_s: 1e-3, periods: vec![AppliedCommand { lag, delay_s, planned: false }; n] }
+    CommandTiming { period_s: 1e-3, first_stamp_ns: None, periods: vec![AppliedCommand { lag, delay_s, planned: false }; n], unanswered: vec![] }
 }
 
 #[test]
@@ -77,4 +77,35 @@ fn a_trace_of_another_rate_or_an_impossible_delay_is_refused() {
     }
     let args = SimArgs { delay_trace: Some("/nonexistent/trace.json".into()), ..SimArgs::default() };
     assert!(matches!(SimSetup::from_args(&args), Err(SetupError::DelayTrace { .. })));
+}
+
+#[test]
+fn a_sample_the_controller_never_answered_is_skipped_as_the_node_skipped_it() {
+    // Sample 5's answer never came (the node answered the newer sample 6 of a burst): the drive
+    // held answer 4 through period 5, and the controller's next cycle spans two periods.
+    let mut t = periods(1000, 0, 0.0002);
+    t.periods[5] = AppliedCommand { lag: 1, delay_s: 0.0, planned: false };
+    t.unanswered = vec![5];
+    let path = trace_file("unanswered", &t);
+    let args = SimArgs { duration_s: Some(SECONDS), delay_trace: Some(path.clone()), ..SimArgs::default() };
+    let mut records = Vec::new();
+    feed_sim::run(&SimSetup::from_args(&args).unwrap(), |r| records.push((r.answered, r.output.command_v, r.output.reference_m))).unwrap();
+    assert_eq!(records.iter().filter(|r| !r.0).count(), 1);
+    assert!(!records[5].0 && records[4].0 && records[6].0);
+    // Its record repeats the last cycle's output; the next cycle is computed on sample 6.
+    assert_eq!(records[5].1.to_bits(), records[4].1.to_bits());
+    assert_ne!(records[6].2.to_bits(), records[4].2.to_bits());
+    // Skipping changed the run: the comparison is not empty.
+    let mut all_answered = t.clone();
+    all_answered.unanswered.clear();
+    let other = positions(&[], Some(trace_file("answered", &all_answered)));
+    let skipped = positions(&[], Some(path));
+    assert!(skipped != other);
+    // Anchored at a later stamp than the first period's, the loop closes there.
+    t.first_stamp_ns = Some(0);
+    let from = SimArgs { delay_trace: Some(trace_file("from", &t)), delay_trace_from_ns: Some(3_000_000), ..args.clone() };
+    assert_eq!(SimSetup::from_args(&from).unwrap().rest_periods, 3);
+    let not_a_period = SimArgs { delay_trace_from_ns: Some(3_000_001), ..from };
+    let e = SimSetup::from_args(&not_a_period).unwrap_err();
+    assert!(e.to_string().contains("not the stamp of one of its periods"), "{e}");
 }

@@ -73,6 +73,9 @@ struct Shared {
     latency: Mutex<Histogram>,
     /// The loop thread, woken when a command arrives (it parks while it waits for one).
     loop_thread: std::sync::OnceLock<Thread>,
+    /// With `delay_trace_file`: the stamps every command received answered, admitted or not
+    /// (the trace's `unanswered` periods are the others).
+    answered: Option<Mutex<Vec<i64>>>,
 }
 
 /// What the loop thread reports to the tokio side.
@@ -158,6 +161,10 @@ pub struct LoopCore {
     /// Each period's applied command and its delay, when asked for (`delay_trace_file`): room
     /// for the whole run is made at the start, so recording allocates nothing.
     timing: Vec<AppliedCommand>,
+    /// The stamp of the first sample handed over (the first recorded period's).
+    first_stamp_ns: Option<i64>,
+    /// What the last period applied, relative to it (recorded or not).
+    applied: AppliedCommand,
 }
 
 impl LoopCore {
@@ -180,6 +187,8 @@ impl LoopCore {
             plan_v: f64::NAN,
             plan_delay_s: 0.0,
             timing: Vec::new(),
+            first_stamp_ns: None,
+            applied: AppliedCommand::NONE,
         }
     }
 
@@ -189,8 +198,8 @@ impl LoopCore {
     }
 
     /// What was recorded, in order.
-    pub fn take_timing(&mut self) -> Vec<AppliedCommand> {
-        std::mem::take(&mut self.timing)
+    pub fn take_timing(&mut self) -> CommandTiming {
+        CommandTiming { period_s: self.period_ns as f64 * 1e-9, first_stamp_ns: self.first_stamp_ns, periods: std::mem::take(&mut self.timing), unanswered: Vec::new() }
     }
 
     pub fn plant(&self) -> &Plant {
@@ -270,8 +279,9 @@ impl LoopCore {
                     self.stats.planned += 1;
                     (std::mem::replace(&mut self.plan_v, f64::NAN), self.plan_delay_s, lag, true)
                 } else {
+                    // Held: that command, or its plan when the plan was what the last period applied.
                     self.plan_v = f64::NAN;
-                    (self.held_v, 0.0, lag, false)
+                    (self.held_v, 0.0, lag, self.applied.planned)
                 }
             }
             _ => {
@@ -279,12 +289,19 @@ impl LoopCore {
                 (0.0, 0.0, -1, false)
             }
         };
-        if self.timing.len() < self.timing.capacity() {
-            self.timing.push(AppliedCommand { lag, delay_s, planned });
-        }
+        self.record(AppliedCommand { lag, delay_s, planned });
         self.held_v = u;
         self.stats.plant_time_s = self.plant.step_with_delay(u, delay_s).time_s;
         self.stats.cycles += 1;
+    }
+
+    /// One period's applied command: remembered, and recorded while there is room (made at the
+    /// start: no allocation).
+    fn record(&mut self, applied: AppliedCommand) {
+        self.applied = applied;
+        if self.timing.len() < self.timing.capacity() {
+            self.timing.push(applied);
+        }
     }
 
     /// After the wake-up at `woke_ns` for period `k` (deadline `deadline_ns`): records the jitter and,
@@ -313,6 +330,9 @@ impl LoopCore {
                 break;
             }
             out(self, k);
+            // The held command, one period older now, from the sample on.
+            let last = self.applied;
+            self.record(AppliedCommand { lag: if last.lag < 0 { last.lag } else { last.lag.saturating_add(1) }, delay_s: 0.0, planned: last.planned });
             self.stats.plant_time_s = self.plant.step(self.held_v).time_s;
             self.stats.cycles += 1;
             self.stats.missed += 1;
@@ -336,6 +356,7 @@ impl LoopCore {
     pub fn hand_over(&mut self, stamp_ns: i64, ring: &SampleRing, outbox: &Outbox, now_ns: i64, events: &mut impl FnMut(LoopEvent)) -> bool {
         // Record first: a fast answer may arrive before the sample is even on the wire.
         ring.push(stamp_ns, now_ns);
+        self.first_stamp_ns.get_or_insert(stamp_ns);
         self.last_stamp_ns = stamp_ns;
         self.sampled_ns = now_ns;
         let queued = outbox.push(Sample { stamp_ns, position_m: self.plant.measured_position_m() });
@@ -372,7 +393,7 @@ impl LoopThread {
         if self.clock.use_sim_time() { self.clock.now().to_nanos() } else { stamp_ns }
     }
 
-    fn run(mut self) -> (LoopStats, Vec<AppliedCommand>) {
+    fn run(mut self) -> (LoopStats, CommandTiming) {
         // Linux lets a sleeping thread wake up to 50 µs late by default (timer slack), half the
         // jitter budget of a 1 kHz loop: ask for the tightest wake-ups for this thread.
         // SAFETY: PR_SET_TIMERSLACK takes one integer argument and affects only the calling thread.
@@ -497,6 +518,9 @@ async fn receive(
         let verdict = match msg {
             Ok((cmd, info)) => {
                 let stamp_ns = cmd.header.stamp.to_nanos();
+                if let Some(Ok(mut answered)) = shared.answered.as_ref().map(Mutex::lock) {
+                    answered.push(stamp_ns);
+                }
                 let sent_ns = shared.ring.published_at(stamp_ns);
                 match authority.admit(info.publisher_gid(), stamp_ns, cmd.voltage, &cmd.planned_voltage, sent_ns, received_ns) {
                     Ok(admitted) => {
@@ -581,6 +605,7 @@ pub async fn run(
         refusals: Mutex::new(Refusals::default()),
         latency: Mutex::new(Histogram::new()),
         loop_thread: std::sync::OnceLock::new(),
+        answered: (!settings.delay_trace_file.is_empty()).then(|| Mutex::new(Vec::new())),
     });
     let receiver = tokio::spawn(receive(endpoints.command, Arc::clone(&shared), shell.param_updates(), plant.config().clone(), log.clone()));
     let (events_tx, mut events) = mpsc::channel::<Event>(64);
@@ -631,7 +656,7 @@ pub async fn run(
     let started = std::time::Instant::now();
     let mut updates = shell.param_updates();
     let mut stopping = false;
-    let (loop_stats, timing) = loop {
+    let (loop_stats, trace) = loop {
         tokio::select! {
             r = &mut done => match r {
                 Ok(out) => break out,
@@ -687,7 +712,10 @@ pub async fn run(
     let _ = publisher.join();
     receiver.abort();
     if !settings.delay_trace_file.is_empty() {
-        let trace = CommandTiming { period_s: period_ns as f64 * 1e-9, periods: timing };
+        let mut trace = trace;
+        if let Some(Ok(answered)) = shared.answered.as_ref().map(Mutex::lock) {
+            trace.mark_unanswered(&answered);
+        }
         let written = serde_json::to_string(&trace).map_err(|e| e.to_string()).and_then(|json| {
             std::fs::write(&settings.delay_trace_file, json + "\n").map_err(|e| e.to_string())
         });
