@@ -20,6 +20,9 @@ pub struct PlantStats {
     pub mode: String,
     pub cycles: u64,
     pub missed_cycles: u64,
+    /// Periods not stepped after a stall longer than the bounded catch-up (realtime only).
+    #[serde(default)]
+    pub skipped_cycles: u64,
     /// Wake-up time minus deadline (realtime only).
     pub jitter_s: Option<Quantiles>,
     /// Sample publish → receipt of the command answering it.

@@ -1,9 +1,11 @@
 //! Issue 11: the real-time DDS loop in the one-CPU setup (both nodes on CPU 1 under SCHED_FIFO 50,
 //! the plant spinning the last 0.1 ms, discovery on LOCALHOST; see benches/dds_realtime.rs) tracks
-//! like feed_sim whose plant applies each command `command_delay_s` = the loop's median latency
-//! measured in the same run: RMS of r − y over the last 2 s of 6 s within 10 %, for pole placement
-//! as in the paper and with precision.yaml (whose few µm of RMS also feel the latency's spread: see
-//! `judge`).
+//! like feed_sim. Replaying the run's own command timing, feed_sim is the run to the bit, for pole
+//! placement as in the paper and with precision.yaml. With `command_delay_s` = the loop's median
+//! latency measured in the same run, the RMS of r − y (over the last 2 s of 6 s; precision.yaml's
+//! few µm over the last 20 s of 22 s) is within 10 % for the paper's design; precision.yaml's µm
+//! also feel the latency's spread, which the exact replay includes and a constant delay does not
+//! (see `judge`).
 //!
 //! On a shared 2-core machine a real-time run can be disturbed (another process on the CPU, a late
 //! wake-up): the plant reports missed cycles and its latency tail. A disturbed run is said so on
@@ -20,8 +22,20 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 const DOMAIN: u16 = 71;
-const DURATION_S: f64 = 6.0;
-const WINDOW_S: f64 = 2.0;
+/// How long a run lasts, and over which last part of it the RMS is taken.
+#[derive(Clone, Copy)]
+struct Span {
+    duration_s: f64,
+    window_s: f64,
+}
+
+/// The paper's design: mm of lag, the same in every period; 2 s judge it exactly.
+const PAPER_SPAN: Span = Span { duration_s: 6.0, window_s: 2.0 };
+
+/// precision.yaml's few µm of RMS come from the eight friction reversals a second on the 2 Hz
+/// sine, whose µm are chaotic (see `judge`): over 2 s one feed_sim run's RMS scatters by ±17 %
+/// with the delay's last µs (1.7–3.5 µm between 100 and 140 µs), over 20 s by ±3.5 %.
+const PRECISION_SPAN: Span = Span { duration_s: 22.0, window_s: 20.0 };
 const ONE_CPU: &[(&str, &str)] = &[("cpu_affinity", "1"), ("thread_priority", "50")];
 const ENV: &[(&str, &str)] = &[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")];
 
@@ -44,9 +58,15 @@ fn args(extra_params_file: Option<&PathBuf>, overrides: &[(&str, &str)]) -> Vec<
 }
 
 struct Outcome {
+    span: Span,
     dds_rms_m: f64,
-    /// feed_sim replaying the run's own command timing (`--delay-trace`).
+    /// feed_sim replaying the run's own command timing (`--delay-trace`), and where it first
+    /// differs from the run in any bit of position, reference or command (of `compared` samples).
     replay_rms_m: f64,
+    replay_mismatch: Option<String>,
+    compared: usize,
+    /// The plant's periods skipped after a stall (a replay's timeline then slips).
+    skipped_cycles: u64,
     /// feed_sim with command_delay_s = the median latency, and = its p99.
     sim_rms_m: f64,
     sim_rms_p99_m: f64,
@@ -55,37 +75,66 @@ struct Outcome {
     disturbed: Option<String>,
 }
 
-/// RMS of r − y over the last WINDOW_S of feed_sim's run with `command_delay_s` [m], or
-/// replaying a run's `delay_trace`: from the sample its first command answered, for as long as
-/// it goes, so that the window covers the DDS run's last periods.
-fn sim_rms(controller_params: Option<&PathBuf>, command_delay_s: f64, delay_trace: Option<&PathBuf>) -> f64 {
-    let duration_s = delay_trace.map_or(DURATION_S, |path| {
+/// A real-time run's command timing (`delay_trace_file`), to replay from the controller's first
+/// sample: its first answers may have gone out before the drive's subscription matched.
+struct Replay {
+    trace: PathBuf,
+    from_ns: i64,
+}
+
+/// What the loop showed at one sample: the measured position, the reference and the command
+/// (a DDS run's ControllerState, a feed_sim cycle's output).
+type Seen = [f64; 3];
+
+/// RMS of r − y over the last `span.window_s` of feed_sim's run with `command_delay_s` [m], or
+/// replaying a run's command timing: from the controller's first sample, for as long as the
+/// trace goes, so that the window covers the DDS run's last periods. With a replay, also what
+/// each answered sample showed, by its time since the first one [ns].
+fn sim_rms(controller_params: Option<&PathBuf>, span: Span, command_delay_s: f64, replay: Option<&Replay>) -> (f64, Vec<(i64, Seen)>) {
+    let duration_s = replay.map_or(span.duration_s, |Replay { trace: path, from_ns }| {
         let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let trace: feed_plant_sim::command_timing::CommandTiming = serde_json::from_str(&text).unwrap();
-        trace.from_first_answer().1.len() as f64 * trace.period_s
+        trace.from_stamp(*from_ns).expect("the controller's first sample is one of the trace's periods").1.len() as f64 * trace.period_s
     });
-    assert!(duration_s > WINDOW_S, "the replayed run is {duration_s} s long");
+    assert!(duration_s > span.window_s, "the replayed run is {duration_s} s long");
     let sim_args = feed_sim::SimArgs {
         params_files: controller_params.into_iter().cloned().collect(),
         sets: vec![format!("feed_plant_sim.command_delay_s={command_delay_s}")],
         reference_yaml: Some(rig::PAPER_SINE_YAML.to_string()),
         duration_s: Some(duration_s),
-        delay_trace: delay_trace.cloned(),
+        delay_trace: replay.map(|r| r.trace.clone()),
+        delay_trace_from_ns: replay.map(|r| r.from_ns),
         ..feed_sim::SimArgs::default()
     };
     let setup = feed_sim::SimSetup::from_args(&sim_args).unwrap_or_else(|e| panic!("feed_sim setup: {e}"));
-    let (mut sq, mut n) = (0.0f64, 0usize);
+    let (mut sq, mut n, mut seen) = (0.0f64, 0usize, Vec::new());
     feed_sim::run(&setup, |r| {
-        if feed_sim::stamp_seconds(r.stamp_ns) >= duration_s - WINDOW_S - 1e-9 {
+        if !r.answered {
+            return;
+        }
+        if replay.is_some() {
+            seen.push((r.stamp_ns, [r.measured_m, r.output.reference_m, r.output.command_v]));
+        }
+        if feed_sim::stamp_seconds(r.stamp_ns) >= duration_s - span.window_s - 1e-9 {
             sq += r.output.tracking_error_m * r.output.tracking_error_m;
             n += 1;
         }
     })
     .expect("feed_sim run");
-    (sq / n as f64).sqrt()
+    ((sq / n as f64).sqrt(), seen)
 }
 
-async fn run(label: &str, controller_params: Option<PathBuf>) -> Outcome {
+/// feed_sim's RMS at `command_delay_s`, pooled over nine runs 1 µs apart around it: a measured
+/// median is no finer than that, and where the error is chaotic (precision.yaml) one run's RMS
+/// scatters with the delay's last µs; nine bring the estimate's own scatter to about 1 %.
+fn sim_rms_around(controller_params: Option<&PathBuf>, span: Span, command_delay_s: f64) -> f64 {
+    let squares: Vec<f64> = (-4..=4)
+        .map(|k| sim_rms(controller_params, span, (command_delay_s + k as f64 * 1e-6).max(0.0), None).0.powi(2))
+        .collect();
+    (squares.iter().sum::<f64>() / squares.len() as f64).sqrt()
+}
+
+async fn run(label: &str, controller_params: Option<PathBuf>, span: Span) -> Outcome {
     let dir = scratch_dir(&format!("realtime_with_delay_{label}"));
     let mut peer = Peer::new(DOMAIN, &format!("realtime_delay_recorder_{label}"));
     let mut controller_overrides = rig::PAPER_SINE_PARAMS.to_vec();
@@ -99,7 +148,7 @@ async fn run(label: &str, controller_params: Option<PathBuf>) -> Outcome {
         .unwrap_or_else(|e| panic!("{label}: {e}\n{}", controller.log_tail(30)));
     let stats_path = dir.join("plant_stats.json");
     let trace_path = dir.join("delay_trace.json");
-    let (stats_arg, duration) = (stats_path.display().to_string(), DURATION_S.to_string());
+    let (stats_arg, duration) = (stats_path.display().to_string(), span.duration_s.to_string());
     let trace_arg = trace_path.display().to_string();
     let mut plant_overrides = vec![
         ("mode", "realtime"),
@@ -113,18 +162,21 @@ async fn run(label: &str, controller_params: Option<PathBuf>) -> Outcome {
     let mut plant =
         NodeProcess::start_with_env(&bins::require("feed_plant_sim"), "feed_plant_sim", DOMAIN, &args(None, &plant_overrides), &dir, ENV);
     let status = plant
-        .wait_exit(Duration::from_secs_f64(DURATION_S + 60.0))
+        .wait_exit(Duration::from_secs_f64(span.duration_s + 60.0))
         .unwrap_or_else(|e| panic!("{label}: {e}\n{}", controller.log_tail(30)));
     assert!(status.success(), "{label}: feed_plant_sim exited with {status}\n{}", plant.log_tail(30));
     controller.assert_running();
     let _ = states
-        .wait_until("states near the end of the run", Duration::from_secs(2), |v| v.len() as f64 >= (DURATION_S - 0.5) * 1000.0)
+        .wait_until("states near the end of the run", Duration::from_secs(2), |v| v.len() as f64 >= (span.duration_s - 0.5) * 1000.0)
         .await;
-    let got: Vec<ControllerState> = states.messages().into_iter().filter(|s| !s.measurement_timed_out).collect();
-    assert!(got.len() as f64 >= (DURATION_S - 1.0) * 1000.0, "{label}: only {} controller states", got.len());
+    let all = states.messages();
+    let first_sample_ns = all.first().map(|s| s.header.stamp.to_nanos()).unwrap_or_else(|| panic!("{label}: no controller state"));
+    let answered_ns: Vec<i64> = all.iter().filter(|s| !s.measurement_timed_out).map(|s| s.header.stamp.to_nanos()).collect();
+    let got: Vec<ControllerState> = all.into_iter().filter(|s| !s.measurement_timed_out).collect();
+    assert!(got.len() as f64 >= (span.duration_s - 1.0) * 1000.0, "{label}: only {} controller states", got.len());
     let last_stamp = got.iter().map(|s| s.header.stamp.to_secs_f64()).fold(f64::NEG_INFINITY, f64::max);
-    let window: Vec<&ControllerState> = got.iter().filter(|s| s.header.stamp.to_secs_f64() > last_stamp - WINDOW_S).collect();
-    assert!(window.len() >= 1800, "{label}: only {} states in the last {WINDOW_S} s", window.len());
+    let window: Vec<&ControllerState> = got.iter().filter(|s| s.header.stamp.to_secs_f64() > last_stamp - span.window_s).collect();
+    assert!(window.len() as f64 >= 0.9 * span.window_s * 1000.0, "{label}: only {} states in the last {} s", window.len(), span.window_s);
     let dds_rms_m = (window.iter().map(|s| s.tracking_error * s.tracking_error).sum::<f64>() / window.len() as f64).sqrt();
 
     let stats = feed_system_tests::stats::PlantStats::read(&stats_path).unwrap();
@@ -139,26 +191,65 @@ async fn run(label: &str, controller_params: Option<PathBuf>) -> Outcome {
     // feed_sim's command_delay_s must stay below one period (1 ms here); a loop whose latency
     // reaches it was disturbed anyway (above: p99 beyond half a period), and is judged loosely.
     let below_period = |d: f64| d.min(0.9e-3);
-    let sim_rms_m = sim_rms(controller_params.as_ref(), below_period(latency.p50), None);
-    let sim_rms_p99_m = sim_rms(controller_params.as_ref(), below_period(latency.p99), None);
-    let replay_rms_m = sim_rms(controller_params.as_ref(), 0.0, Some(&trace_path));
-    Outcome { dds_rms_m, replay_rms_m, sim_rms_m, sim_rms_p99_m, latency_p50_s: latency.p50, latency_p99_s: latency.p99, disturbed }
+    let sim_rms_m = sim_rms_around(controller_params.as_ref(), span, below_period(latency.p50));
+    let sim_rms_p99_m = sim_rms_around(controller_params.as_ref(), span, below_period(latency.p99));
+    // Which samples the controller ran on, from its own states: the drive's best-effort
+    // subscription keeps the newest command of a burst only, so to the plant a dropped answer
+    // looks like none.
+    let mut trace: feed_plant_sim::command_timing::CommandTiming =
+        serde_json::from_str(&std::fs::read_to_string(&trace_path).unwrap()).unwrap();
+    trace.mark_unanswered(&answered_ns);
+    let controller_trace = dir.join("delay_trace_as_answered.json");
+    std::fs::write(&controller_trace, serde_json::to_string(&trace).unwrap()).unwrap();
+    let replay = Replay { trace: controller_trace, from_ns: first_sample_ns };
+    let (replay_rms_m, replayed) = sim_rms(controller_params.as_ref(), span, 0.0, Some(&replay));
+    let dds: Vec<(i64, Seen)> = got.iter().map(|s| (s.header.stamp.to_nanos() - first_sample_ns, [s.position, s.reference, s.command])).collect();
+    let replay_mismatch = first_mismatch(&dds, &replayed);
+    Outcome {
+        span,
+        dds_rms_m,
+        replay_rms_m,
+        compared: dds.len().min(replayed.len()),
+        replay_mismatch,
+        skipped_cycles: stats.skipped_cycles,
+        sim_rms_m,
+        sim_rms_p99_m,
+        latency_p50_s: latency.p50,
+        latency_p99_s: latency.p99,
+        disturbed,
+    }
 }
 
-/// Within 10 % of feed_sim at the median latency. Where the loop's error is a few µm
-/// (precision.yaml: 2–3 µm RMS, the encoder's 1 µm steps and the latency's spread from sample to
-/// sample as large as its median), feed_sim's figure moves by a third between runs whose median
-/// latency differs by 10 µs, and measured runs came out 1.1–1.5× feed_sim at the median and
-/// 0.9–1.1× at the p99; there the DDS RMS must lie within [0.5×, 2×] of the band feed_sim gives
-/// between the two: still three orders of magnitude below the paper's 3.95 mm, and a delay the plant
-/// did not apply, or one applied twice, falls outside.
+/// The first sample both saw where a DDS run and its replay differ in any bit, and how.
+fn first_mismatch(dds: &[(i64, Seen)], replayed: &[(i64, Seen)]) -> Option<String> {
+    let sim: std::collections::HashMap<i64, Seen> = replayed.iter().copied().collect();
+    let missing = dds.iter().filter(|(t, _)| !sim.contains_key(t)).count();
+    // The run's last sample may come after the trace's last period.
+    if missing > 1 {
+        return Some(format!("{missing} of the run's {} samples not in the replay", dds.len()));
+    }
+    dds.iter().find_map(|(t, d)| {
+        let s = sim.get(t)?;
+        (d.map(f64::to_bits) != s.map(f64::to_bits)).then(|| format!("at {:.3} s: DDS [y, r, u] = {d:?}, replay {s:?}", *t as f64 * 1e-9))
+    })
+}
+
+/// First, feed_sim replaying the run's own command timing (`delay_trace_file`, `feed_sim
+/// --delay-trace`, from the controller's first sample, skipping the samples it never answered)
+/// is the run: every bit of position, reference and command at every sample, for both designs,
+/// disturbed or not. (Unless the plant skipped periods after a stall: the replay's timeline then
+/// slips, and is not judged.) That holds since the node counts its times from its first sample
+/// in whole ns (`sample_gate::Timeline`): on epoch-based f64 seconds, 0.24 µs apart, the two
+/// parted within the first second and precision.yaml's replay came out 0.80–1.19× the run.
 ///
-/// Replaying the run's own command timing (`delay_trace_file`, `feed_sim --delay-trace`) does
-/// not bring precision.yaml closer (measured 0.80–1.19): its µm are chaotic. The loop is the same
-/// in both for the first samples (positions equal to the µm), then the encoder's 1 µm steps
-/// amplify differences of 0.1 µm (the node's reference is computed at epoch-based stamps, whose
-/// f64 seconds resolve 0.24 µs) into different trajectories with the same statistics. So at that
-/// level one run can only be compared within a band, never to 10 %.
+/// Then, within 10 % of feed_sim at the median latency. For precision.yaml that is not what the
+/// loop does, and the exact replay shows why: its 3 µm feel the latency's spread (p50 ≈ 0.2 ms,
+/// p99 ≈ 0.5 ms here) and the odd missed period, which a constant delay does not have; measured
+/// 1.18–1.45× feed_sim at the median (over 20 s, feed_sim pooled over nine delays 1 µs apart; at
+/// the p99 feed_sim gives 1.7–100× the run, the delay being past what the design tolerates).
+/// There the run's RMS must lie within [0.5×, 2×] of the band between the two: still three
+/// orders of magnitude below the paper's 3.95 mm, and a delay the plant did not apply, or one
+/// applied twice, falls outside.
 ///
 /// A disturbed run is judged within a factor of two; for precision.yaml, whose extended-state
 /// observer bridges a missed plant period by prediction alone (issue 13: 60 missed periods of
@@ -168,8 +259,9 @@ fn judge(label: &str, o: &Outcome, band: bool, disturbed_ceiling_m: f64) {
     let ratio = o.dds_rms_m / o.sim_rms_m;
     let replay_ratio = o.dds_rms_m / o.replay_rms_m;
     eprintln!(
-        "{label}: RMS r − y over the last {WINDOW_S} s: DDS {:.4} mm; feed_sim with command_delay_s = median latency {:.0} µs: {:.4} mm \
+        "{label}: RMS r − y over the last {} s: DDS {:.4} mm; feed_sim with command_delay_s = median latency {:.0} µs: {:.4} mm \
          (ratio {ratio:.3}), = p99 {:.0} µs: {:.4} mm; replaying the run's command timing: {:.4} mm (ratio {:.3}){}",
+        o.span.window_s,
         o.dds_rms_m * 1e3,
         o.latency_p50_s * 1e6,
         o.sim_rms_m * 1e3,
@@ -179,11 +271,14 @@ fn judge(label: &str, o: &Outcome, band: bool, disturbed_ceiling_m: f64) {
         replay_ratio,
         o.disturbed.as_ref().map_or(String::new(), |d| format!("; DISTURBED run ({d}): judged within a factor of two only")),
     );
-    if !band {
-        // The paper's design is not chaotic at its mm of error: replaying the run's own command
-        // timing (late answers and missed periods included) reproduces its RMS, disturbed or not
-        // (measured: 1.0000–1.0005).
-        assert!((replay_ratio - 1.0).abs() <= 0.01, "{label}: DDS RMS {} m vs feed_sim replaying its timing {} m", o.dds_rms_m, o.replay_rms_m);
+    if o.skipped_cycles == 0 {
+        assert!(o.compared as f64 >= (o.span.duration_s - 1.0) * 1000.0, "{label}: only {} samples compared with the replay", o.compared);
+        if let Some(m) = &o.replay_mismatch {
+            panic!("{label}: feed_sim replaying the run's command timing is not the run: {m}");
+        }
+        eprintln!("{label}: feed_sim replaying the run's command timing equals it to the bit at all {} samples", o.compared);
+    } else {
+        eprintln!("{label}: the plant skipped {} periods after a stall: the replay is not compared", o.skipped_cycles);
     }
     if o.disturbed.is_some() {
         assert!(
@@ -211,8 +306,8 @@ fn judge(label: &str, o: &Outcome, band: bool, disturbed_ceiling_m: f64) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn realtime_with_the_measured_delay_tracks_like_feed_sim() {
-    let paper = run("paper", None).await;
+    let paper = run("paper", None, PAPER_SPAN).await;
     judge("pole placement as in the paper", &paper, false, 0.0);
-    let precision = run("precision", Some(precision_yaml())).await;
+    let precision = run("precision", Some(precision_yaml()), PRECISION_SPAN).await;
     judge("precision.yaml", &precision, true, paper.dds_rms_m / 20.0);
 }
