@@ -241,6 +241,9 @@ impl SimSetup {
             return Err(SetupError::Cycle(format!("--cycle-after {cycle_after_s}: a time >= 0 s")));
         }
         let replay = args.delay_trace.as_deref().map(|path| read_command_timing(path, &plant_params)).transpose()?;
+        if args.delay_trace_from_ns.is_some() && args.delay_trace.is_none() {
+            return Err(SetupError::DelayTrace { path: String::new(), reason: "--delay-trace-from needs --delay-trace".into() });
+        }
         let start = match (&replay, args.delay_trace.as_deref(), args.delay_trace_from_ns) {
             (Some(trace), Some(path), Some(stamp_ns)) => Some(trace.from_stamp(stamp_ns).ok_or_else(|| SetupError::DelayTrace {
                 path: path.display().to_string(),

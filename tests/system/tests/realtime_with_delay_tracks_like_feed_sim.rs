@@ -32,9 +32,11 @@ struct Span {
 /// The paper's design: mm of lag, the same in every period; 2 s judge it exactly.
 const PAPER_SPAN: Span = Span { duration_s: 6.0, window_s: 2.0 };
 
-/// precision.yaml's few µm of RMS come from the eight friction reversals a second on the 2 Hz
-/// sine, whose µm are chaotic (see `judge`): over 2 s one feed_sim run's RMS scatters by ±17 %
-/// with the delay's last µs (1.7–3.5 µm between 100 and 140 µs), over 20 s by ±3.5 %.
+/// precision.yaml's few µm of RMS come from the four velocity reversals a second on the 2 Hz
+/// sine, where friction acts and whose µm are chaotic (stick-slip under the encoder's 1 µm
+/// steps: a µs more or less of delay is another trajectory with the same statistics). Over 2 s
+/// one feed_sim run's RMS scatters by ±17 % with the delay's last µs (1.7–3.5 µm between 100 and
+/// 140 µs), over 20 s by ±3.5 %.
 const PRECISION_SPAN: Span = Span { duration_s: 22.0, window_s: 20.0 };
 const ONE_CPU: &[(&str, &str)] = &[("cpu_affinity", "1"), ("thread_priority", "50")];
 const ENV: &[(&str, &str)] = &[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")];
@@ -65,6 +67,8 @@ struct Outcome {
     replay_rms_m: f64,
     replay_mismatch: Option<String>,
     compared: usize,
+    /// The replay with every answer's delay set to the median latency.
+    replay_at_median_rms_m: f64,
     /// The plant's periods skipped after a stall (a replay's timeline then slips).
     skipped_cycles: u64,
     /// feed_sim with command_delay_s = the median latency, and = its p99.
@@ -203,12 +207,22 @@ async fn run(label: &str, controller_params: Option<PathBuf>, span: Span) -> Out
     std::fs::write(&controller_trace, serde_json::to_string(&trace).unwrap()).unwrap();
     let replay = Replay { trace: controller_trace, from_ns: first_sample_ns };
     let (replay_rms_m, replayed) = sim_rms(controller_params.as_ref(), span, 0.0, Some(&replay));
+    // The same periods, late answers, plans and unanswered samples, every answer's delay the
+    // median: what is left between this and the run is the latency's spread (said, not judged).
+    for p in trace.periods.iter_mut().filter(|p| p.lag >= 0 && p.delay_s > 0.0) {
+        p.delay_s = latency.p50.min(0.9e-3);
+    }
+    let median_trace = dir.join("delay_trace_at_the_median.json");
+    std::fs::write(&median_trace, serde_json::to_string(&trace).unwrap()).unwrap();
+    let at_the_median = Replay { trace: median_trace, from_ns: first_sample_ns };
+    let replay_at_median_rms_m = sim_rms(controller_params.as_ref(), span, 0.0, Some(&at_the_median)).0;
     let dds: Vec<(i64, Seen)> = got.iter().map(|s| (s.header.stamp.to_nanos() - first_sample_ns, [s.position, s.reference, s.command])).collect();
     let replay_mismatch = first_mismatch(&dds, &replayed);
     Outcome {
         span,
         dds_rms_m,
         replay_rms_m,
+        replay_at_median_rms_m,
         compared: dds.len().min(replayed.len()),
         replay_mismatch,
         skipped_cycles: stats.skipped_cycles,
@@ -260,7 +274,8 @@ fn judge(label: &str, o: &Outcome, band: bool, disturbed_ceiling_m: f64) {
     let replay_ratio = o.dds_rms_m / o.replay_rms_m;
     eprintln!(
         "{label}: RMS r − y over the last {} s: DDS {:.4} mm; feed_sim with command_delay_s = median latency {:.0} µs: {:.4} mm \
-         (ratio {ratio:.3}), = p99 {:.0} µs: {:.4} mm; replaying the run's command timing: {:.4} mm (ratio {:.3}){}",
+         (ratio {ratio:.3}), = p99 {:.0} µs: {:.4} mm; replaying the run's command timing: {:.4} mm (ratio {:.3}), \
+         the same with every delay the median: {:.4} mm{}",
         o.span.window_s,
         o.dds_rms_m * 1e3,
         o.latency_p50_s * 1e6,
@@ -269,6 +284,7 @@ fn judge(label: &str, o: &Outcome, band: bool, disturbed_ceiling_m: f64) {
         o.sim_rms_p99_m * 1e3,
         o.replay_rms_m * 1e3,
         replay_ratio,
+        o.replay_at_median_rms_m * 1e3,
         o.disturbed.as_ref().map_or(String::new(), |d| format!("; DISTURBED run ({d}): judged within a factor of two only")),
     );
     if o.skipped_cycles == 0 {
