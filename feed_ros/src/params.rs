@@ -12,7 +12,8 @@ use feed_params::{ParamError, ParamSet, ParamSpec, ParamTable, ParamType, Range,
 use futures::StreamExt;
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces as rcl;
-use ros2_client::{ParameterValue, Publisher, Server};
+use ros2_client::dds::rustdds::GUID;
+use ros2_client::{MatchedReaders, Message, ParameterValue, Publisher, RmwRequestId, Server};
 use std::borrow::Cow;
 
 /// The node's whole-configuration check (its config builder).
@@ -358,7 +359,15 @@ pub(crate) struct ParamTask {
     pub clock: NodeClock,
     pub logger: Logger,
     pub node_fq_name: String,
+    /// The node's writers' matched readers: a reply waits for the client's (see `respond`).
+    pub matched: MatchedReaders,
 }
+
+/// How long a reply waits for the client's response reader to be matched. A loaded machine's
+/// discovery can lag seconds behind (the client matched our writer long before we matched its
+/// reader); a client that left costs the other requests this much once.
+const CLIENT_MATCH_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+const CLIENT_MATCH_POLL: std::time::Duration = std::time::Duration::from_millis(2);
 
 fn event(stamp: feed_msgs::builtin_interfaces::Time, node: &str) -> raw::ParameterEvent {
     raw::ParameterEvent {
@@ -417,6 +426,29 @@ impl ParamTask {
         }
     }
 
+    /// Sends `resp` to the client of request `id` once `server`'s response writer has matched a
+    /// reader of that client's participant, at most [`CLIENT_MATCH_WAIT`] later. The client
+    /// calls as soon as it has matched our request reader and response writer, which our
+    /// discovery may learn of only later: a reply written before our writer matched its reader
+    /// is never delivered (Volatile), and the client waits forever (`ros2 param get` on a loaded
+    /// machine: 11 of 40 unanswered). rmw_fastrtps' servers wait the same way. The request's
+    /// id names the client's response reader (Fast DDS clients) or its request writer
+    /// (ros2-client): either way the client's participant.
+    async fn respond<Req: Message + 'static, Resp: Message + 'static>(&self, server: &Server<Req, Resp>, id: RmwRequestId, resp: Resp, what: &str) {
+        let (writer, client) = (server.response_writer_guid(), GUID::from(id.writer_gid).prefix);
+        let started = std::time::Instant::now();
+        while !self.matched.any(writer, |r| r.prefix == client) {
+            if started.elapsed() >= CLIENT_MATCH_WAIT {
+                self.logger.debug(&format!("{what}: the client's response reader is not matched after {CLIENT_MATCH_WAIT:?}; replying anyway"));
+                break;
+            }
+            tokio::time::sleep(CLIENT_MATCH_POLL).await;
+        }
+        if let Err(e) = server.async_send_response(id, resp).await {
+            self.logger.warn(&format!("{what} response: {e}"));
+        }
+    }
+
     /// Serves requests one at a time until the task is aborted.
     pub async fn run(mut self, servers: ParamServers) {
         let mut get = servers.get.receive_request_stream();
@@ -433,9 +465,7 @@ impl ParamTask {
                             .map(|n| self.core.get(&self.state, n).map_or(ParameterValue::NotSet, |v| to_ros(&v)).into())
                             .collect();
                         let resp = rcl::GetParametersResponse { values };
-                        if let Err(e) = servers.get.async_send_response(id, resp).await {
-                            self.logger.warn(&format!("get_parameters response: {e}"));
-                        }
+                        self.respond(&servers.get, id, resp, "get_parameters").await;
                     }
                     Err(e) => self.logger.warn(&format!("get_parameters request: {e}")),
                 },
@@ -445,9 +475,7 @@ impl ParamTask {
                             .map(|n| self.core.spec(n).map_or(raw::ParameterType::NOT_SET, |s| ros_type(s.param_type())))
                             .collect();
                         let resp = rcl::GetParameterTypesResponse { values };
-                        if let Err(e) = servers.get_types.async_send_response(id, resp).await {
-                            self.logger.warn(&format!("get_parameter_types response: {e}"));
-                        }
+                        self.respond(&servers.get_types, id, resp, "get_parameter_types").await;
                     }
                     Err(e) => self.logger.warn(&format!("get_parameter_types request: {e}")),
                 },
@@ -467,9 +495,7 @@ impl ParamTask {
                             results.push(result);
                         }
                         let resp = rcl::SetParametersResponse { results };
-                        if let Err(e) = servers.set.async_send_response(id, resp).await {
-                            self.logger.warn(&format!("set_parameters response: {e}"));
-                        }
+                        self.respond(&servers.set, id, resp, "set_parameters").await;
                     }
                     Err(e) => self.logger.warn(&format!("set_parameters request: {e}")),
                 },
@@ -483,18 +509,14 @@ impl ParamTask {
                             Err(r) => raw::SetParametersResult { successful: false, reason: self.refused(&req.parameter, r) },
                         };
                         let resp = rcl::SetParametersAtomicallyResponse { result };
-                        if let Err(e) = servers.set_atomically.async_send_response(id, resp).await {
-                            self.logger.warn(&format!("set_parameters_atomically response: {e}"));
-                        }
+                        self.respond(&servers.set_atomically, id, resp, "set_parameters_atomically").await;
                     }
                     Err(e) => self.logger.warn(&format!("set_parameters_atomically request: {e}")),
                 },
                 Some(r) = list.next() => match r {
                     Ok((id, req)) => {
                         let resp = rcl::ListParametersResponse { result: self.core.list(&req.prefixes, req.depth) };
-                        if let Err(e) = servers.list.async_send_response(id, resp).await {
-                            self.logger.warn(&format!("list_parameters response: {e}"));
-                        }
+                        self.respond(&servers.list, id, resp, "list_parameters").await;
                     }
                     Err(e) => self.logger.warn(&format!("list_parameters request: {e}")),
                 },
@@ -502,9 +524,7 @@ impl ParamTask {
                     Ok((id, req)) => {
                         let values = req.names.iter().map(|n| self.core.describe(n)).collect();
                         let resp = rcl::DescribeParametersResponse { values };
-                        if let Err(e) = servers.describe.async_send_response(id, resp).await {
-                            self.logger.warn(&format!("describe_parameters response: {e}"));
-                        }
+                        self.respond(&servers.describe, id, resp, "describe_parameters").await;
                     }
                     Err(e) => self.logger.warn(&format!("describe_parameters request: {e}")),
                 },

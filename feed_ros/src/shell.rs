@@ -165,6 +165,7 @@ impl NodeShell {
             clock: clock.clone(),
             logger: logger.clone(),
             node_fq_name: identity.fully_qualified_name(),
+            matched: node.matched_readers(),
         };
         task.announce(&servers);
         tasks.push(runtime.spawn(task.run(servers)));
