@@ -40,6 +40,7 @@ pub mod logging;
 pub mod names;
 mod params;
 pub mod qos;
+pub mod replies;
 pub mod scheduling;
 mod shell;
 mod signal;

@@ -12,7 +12,6 @@ use feed_params::{ParamError, ParamSet, ParamSpec, ParamTable, ParamType, Range,
 use futures::StreamExt;
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces as rcl;
-use ros2_client::dds::rustdds::GUID;
 use ros2_client::{MatchedReaders, Message, ParameterValue, Publisher, RmwRequestId, Server};
 use std::borrow::Cow;
 
@@ -359,15 +358,10 @@ pub(crate) struct ParamTask {
     pub clock: NodeClock,
     pub logger: Logger,
     pub node_fq_name: String,
-    /// The node's writers' matched readers: a reply waits for the client's (see `respond`).
+    /// The node's writers' matched readers: a reply waits for the client's (`respond`).
     pub matched: MatchedReaders,
 }
 
-/// How long a reply waits for the client's response reader to be matched. A loaded machine's
-/// discovery can lag seconds behind (the client matched our writer long before we matched its
-/// reader); a client that left costs the other requests this much once.
-const CLIENT_MATCH_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
-const CLIENT_MATCH_POLL: std::time::Duration = std::time::Duration::from_millis(2);
 
 fn event(stamp: feed_msgs::builtin_interfaces::Time, node: &str) -> raw::ParameterEvent {
     raw::ParameterEvent {
@@ -426,23 +420,11 @@ impl ParamTask {
         }
     }
 
-    /// Sends `resp` to the client of request `id` once `server`'s response writer has matched a
-    /// reader of that client's participant, at most [`CLIENT_MATCH_WAIT`] later. The client
-    /// calls as soon as it has matched our request reader and response writer, which our
-    /// discovery may learn of only later: a reply written before our writer matched its reader
-    /// is never delivered (Volatile), and the client waits forever (`ros2 param get` on a loaded
-    /// machine: 11 of 40 unanswered). rmw_fastrtps' servers wait the same way. The request's
-    /// id names the client's response reader (Fast DDS clients) or its request writer
-    /// (ros2-client): either way the client's participant.
+    /// Sends `resp` to the client of request `id` once `server`'s response writer has matched
+    /// that client ([`crate::replies`]: a reply written before is lost for good).
     async fn respond<Req: Message + 'static, Resp: Message + 'static>(&self, server: &Server<Req, Resp>, id: RmwRequestId, resp: Resp, what: &str) {
-        let (writer, client) = (server.response_writer_guid(), GUID::from(id.writer_gid).prefix);
-        let started = std::time::Instant::now();
-        while !self.matched.any(writer, |r| r.prefix == client) {
-            if started.elapsed() >= CLIENT_MATCH_WAIT {
-                self.logger.debug(&format!("{what}: the client's response reader is not matched after {CLIENT_MATCH_WAIT:?}; replying anyway"));
-                break;
-            }
-            tokio::time::sleep(CLIENT_MATCH_POLL).await;
+        if !crate::replies::client_matched(&self.matched, server.response_writer_guid(), id).await {
+            self.logger.debug(&format!("{what}: the client's response reader is not matched after {:?}; replying anyway", crate::replies::CLIENT_MATCH_WAIT));
         }
         if let Err(e) = server.async_send_response(id, resp).await {
             self.logger.warn(&format!("{what} response: {e}"));

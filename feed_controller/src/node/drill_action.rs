@@ -24,7 +24,7 @@ use feed_msgs::topics::ActionSpec;
 use feed_ros::action::{server_qos, Wire};
 use feed_ros::{Logger, NodeShell};
 use ros2_client::action::{AsyncActionServer, ExecutingGoalHandle, GoalEndStatus, GoalId};
-use ros2_client::{ActionTypeName, ServiceMapping};
+use ros2_client::{ActionTypeName, MatchedReaders, ServiceMapping};
 use tokio::sync::{mpsc, oneshot};
 
 type Server = AsyncActionServer<Wire<DrillCycleGoal>, Wire<DrillCycleResult>, Wire<DrillCycleFeedback>>;
@@ -67,7 +67,8 @@ pub fn start(shell: &mut NodeShell, spec: &ActionSpec) -> Result<LoopLink, Strin
         .map_err(|e| format!("action server {name}: {e}"))?;
     let (request_tx, requests) = mpsc::channel(8);
     let (events, event_rx) = mpsc::unbounded_channel();
-    tokio::spawn(serve(Arc::new(AsyncActionServer::new(server)), request_tx, event_rx, shell.logger()));
+    let matched = shell.node().matched_readers();
+    tokio::spawn(serve(Arc::new(AsyncActionServer::new(server)), matched, request_tx, event_rx, shell.logger()));
     Ok(LoopLink { requests, events })
 }
 
@@ -86,7 +87,13 @@ impl Running {
     }
 }
 
-async fn serve(server: Arc<Server>, to_loop: mpsc::Sender<ToLoop>, mut events: mpsc::UnboundedReceiver<FromLoop>, log: Logger) {
+async fn serve(
+    server: Arc<Server>,
+    matched: MatchedReaders,
+    to_loop: mpsc::Sender<ToLoop>,
+    mut events: mpsc::UnboundedReceiver<FromLoop>,
+    log: Logger,
+) {
     let mut running = Running { goals: Vec::new() };
     // Results go out one after another from a task of their own: each may wait for its client's
     // get_result, and the server must keep taking goals, cancels and feedback meanwhile.
@@ -116,6 +123,11 @@ async fn serve(server: Arc<Server>, to_loop: mpsc::Sender<ToLoop>, mut events: m
                     Err(e) => { log.warn(&format!("drill cycle goal request unreadable: {e:?}")); continue; }
                 };
                 let id = handle.goal_id();
+                // The reply must reach the client (feed_ros::replies): the goal starts when the
+                // client can hear that it was accepted.
+                if !feed_ros::replies::client_matched(&matched, server.goal_response_writer_guid(), handle.request_id()).await {
+                    log.debug(&format!("drill cycle goal {id:?}: the client's reply reader is not matched; answering anyway"));
+                }
                 let Some(Wire(goal)) = server.get_new_goal(handle) else { continue };
                 let (reply, answer) = oneshot::channel();
                 if to_loop.send(ToLoop::Goal { id, goal, reply }).await.is_err() {
