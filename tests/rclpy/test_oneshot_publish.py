@@ -14,6 +14,7 @@ and often after its participant said goodbye (third_party/README.md, rustdds row
 
 Domain 61. Binaries as in test_user_tracking.py (FEED_BIN_DIR, else target/release).
 """
+import contextlib
 import os
 import re
 import subprocess
@@ -94,24 +95,49 @@ def starve_in_bursts(on_s, off_s):
         time.sleep(off_s)
 
 
+def start_controller(log_path, domain):
+    """feed_controller with the paper's design on `domain`, its output to `log_path`."""
+    with open(log_path, "w") as log:
+        return subprocess.Popen(
+            [binary("feed_controller"), "--ros-args", "--params-file", str(PAPER)],
+            env=dict(os.environ, ROS_DOMAIN_ID=str(domain)), stdout=log, stderr=subprocess.STDOUT)
+
+
+def starve_discovery(pid):
+    """Makes the discovery thread of process `pid` fall behind, as on a loaded cell PC: it runs
+    SCHED_IDLE on CPU 0, where a busy process takes 0.3 s of every 0.6 s. It then learns of a new
+    peer's endpoints seconds late. Returns the busy process (kill it after)."""
+    tid = discovery_thread(pid)
+    os.sched_setaffinity(tid, {0})
+    os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+    return subprocess.Popen([sys.executable, os.path.abspath(__file__), "--starve"])
+
+
+@contextlib.contextmanager
+def controller_running(log_path, domain, lagging_discovery):
+    """feed_controller (see start_controller) for the `with` block, its discovery starved if
+    `lagging_discovery`; stopped after."""
+    controller = start_controller(log_path, domain)
+    hog = None
+    try:
+        if lagging_discovery:
+            hog = starve_discovery(controller.pid)
+        yield controller
+    finally:
+        if hog is not None:
+            hog.kill()
+            hog.wait()
+        controller.terminate()
+        controller.wait(timeout=20)
+
+
 def run_oneshots(tmp_path, count, lagging_discovery=False):
     log_path = tmp_path / "feed_controller.log"
     published_dir = tmp_path / "published"
     published_dir.mkdir()
-    with open(log_path, "w") as log:
-        controller = subprocess.Popen(
-            [binary("feed_controller"), "--ros-args", "--params-file", str(PAPER)],
-            env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN)), stdout=log, stderr=subprocess.STDOUT)
-    hog = None
-    try:
-        if lagging_discovery:
-            # Our discovery thread falls behind the publishers, as on a loaded cell PC: it runs
-            # SCHED_IDLE on CPU 0, where a busy process takes 0.3 s of every 0.6 s. It then learns
-            # of a publisher seconds after the publisher's sample, and often after it has left.
-            tid = discovery_thread(controller.pid)
-            os.sched_setaffinity(tid, {0})
-            os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
-            hog = subprocess.Popen([sys.executable, __file__, "--starve"])
+    # With lagging discovery a publisher's sample arrives before we know the publisher, often
+    # after it left.
+    with controller_running(log_path, DOMAIN, lagging_discovery):
         failed, running = [], []
         t0 = time.monotonic()
 
@@ -160,12 +186,6 @@ def run_oneshots(tmp_path, count, lagging_discovery=False):
         assert not missing, f"{len(missing)} of {len(published)} published one-shot samples lost, offsets {missing[:10]}..."
         assert len(got) == len(set(got)), "a sample arrived twice"
         assert set(got) <= {offset_of(i) for i in range(count)}, "an unexpected sample arrived"
-    finally:
-        if hog is not None:
-            hog.kill()
-            hog.wait()
-        controller.terminate()
-        controller.wait(timeout=20)
 
 
 def test_every_oneshot_publication_arrives(tmp_path):

@@ -30,8 +30,7 @@ import rclpy
 import rclpy.executors
 from rcl_interfaces.srv import GetParameters
 
-from test_oneshot_publish import discovery_thread
-from test_user_tracking import PAPER, binary
+from test_oneshot_publish import controller_running
 
 DOMAIN = 63
 CLIENTS = int(os.environ.get("FEED_PARAM_CLIENTS", "40"))
@@ -62,17 +61,7 @@ def get_once(i):
 
 
 def test_parameter_replies_reach_clients_while_our_discovery_lags(tmp_path):
-    log_path = tmp_path / "feed_controller.log"
-    with open(log_path, "w") as log:
-        controller = subprocess.Popen(
-            [binary("feed_controller"), "--ros-args", "--params-file", str(PAPER)],
-            env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN)), stdout=log, stderr=subprocess.STDOUT)
-    hog = None
-    try:
-        tid = discovery_thread(controller.pid)
-        os.sched_setaffinity(tid, {0})
-        os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
-        hog = subprocess.Popen([sys.executable, os.path.join(os.path.dirname(__file__), "test_oneshot_publish.py"), "--starve"])
+    with controller_running(tmp_path / "feed_controller.log", DOMAIN, lagging_discovery=True):
         codes, running = {}, []
 
         def reap(block):
@@ -103,12 +92,6 @@ def test_parameter_replies_reach_clients_while_our_discovery_lags(tmp_path):
         assert not never_found, f"clients that never found the server: {never_found}"
         assert not unanswered, f"{len(unanswered)} of {CLIENTS} get_parameters calls unanswered within {ANSWER_TIMEOUT_S} s: {unanswered}"
         assert len(other) <= 1, f"too many rclpy processes failed: {other}"
-    finally:
-        if hog is not None:
-            hog.kill()
-            hog.wait()
-        controller.terminate()
-        controller.wait(timeout=20)
 
 
 if __name__ == "__main__":
