@@ -656,7 +656,7 @@ pub async fn run(
     let started = std::time::Instant::now();
     let mut updates = shell.param_updates();
     let mut stopping = false;
-    let (loop_stats, trace) = loop {
+    let (loop_stats, mut trace) = loop {
         tokio::select! {
             r = &mut done => match r {
                 Ok(out) => break out,
@@ -712,7 +712,6 @@ pub async fn run(
     let _ = publisher.join();
     receiver.abort();
     if !settings.delay_trace_file.is_empty() {
-        let mut trace = trace;
         if let Some(Ok(answered)) = shared.answered.as_ref().map(Mutex::lock) {
             trace.mark_unanswered(&answered);
         }
