@@ -320,8 +320,9 @@ fn precision_least_squares() -> Vec<(&'static str, Value)> {
 /// Lost commands: the drive applies the last command's plan for the period whose answer did not
 /// come, the laws take their own command as applied. Holding the last command instead, as the
 /// drive did before the plan (`planned_command` off), least squares (precision.yaml's MRAC),
-/// whose input-error model then takes a command for applied that never was, diverged: 59 mm and
-/// 355 saturated cycles at 10 % loss of samples and commands; precision.yaml's pole placement
+/// whose input-error model then takes a command for applied that never was, diverged: 28 mm and
+/// 74 saturated cycles at 10 % loss of samples and commands (59 mm and 355 before the guard's
+/// restarts trusted θ*); precision.yaml's pole placement
 /// peaked at 0.21 mm with a saturated cycle. With the plan both stay within their loss-free
 /// figures' reach: 4.10 mm against 4.09 mm, 0.084 mm against 0.027 mm, none saturated.
 #[test]
@@ -348,7 +349,7 @@ fn the_planned_command_covers_lost_commands() {
     let mut held = precision_least_squares();
     held.push(("planned_command", Value::Bool(false)));
     let held = run(&config(&held), 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
-    assert!(held.saturated > 100, "{held:?}");
+    assert!(held.saturated > 30 && held.peak_error_mm > 5.0, "{held:?}");
 }
 
 /// precision.yaml's gains leave little room for an uncompensated delay: 0.6 ms from the sample to

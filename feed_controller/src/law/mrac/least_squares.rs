@@ -105,16 +105,16 @@ impl LeastSquares {
             active,
             prediction_error_v: 0.0,
         };
-        ls.reset_covariance();
+        ls.restart_covariance(1.0);
         ls
     }
 
-    /// R back to R0 on the active parameters (inactive ones have R = I and no update, so they
-    /// never move).
-    pub fn reset_covariance(&mut self) {
+    /// R back to `confidence`·R0 on the active parameters (P = P(0)/confidence; inactive ones
+    /// have R = I and no update, so they never move).
+    pub fn restart_covariance(&mut self, confidence: f64) {
         self.r = SMatrix::identity();
         for i in 0..self.active {
-            self.r[(i, i)] = self.r0[i];
+            self.r[(i, i)] = confidence * self.r0[i];
         }
     }
 

@@ -110,6 +110,16 @@ impl GuardFallback {
     }
 }
 
+/// How much more a least-squares restart while the axis moves trusts its model-based starting
+/// point (θ*) than a start does: P = P(0)/100. At a start the regressors
+/// grow from rest while P shrinks. Mid-stroke they are tens of volts at once, and the sine
+/// excites only a few directions: c0, θ3 and θ2 can shrink together with little change in the
+/// prediction. Under P(0), a switch from pole placement on the paper's sine (precision.yaml)
+/// halved them within 0.1 s in 67 of 500 switch instants. The loop then lost its margin: ±10 V
+/// and 35 mm off the sine. With P(0)/10 no instant did; /100 also keeps the command's steps at
+/// what a frozen θ* gives (3.3 V). The extra confidence fades with the forgetting, in about 1 s.
+const MOTION_RESTART_CONFIDENCE: f64 = 100.0;
+
 /// The paper's plant, for a configuration that names no nominal model.
 const PAPER_KP: f64 = 7_021_589.65;
 const PAPER_DEN: [f64; 3] = [0.0, 35_284.37, 67.3];
@@ -261,6 +271,9 @@ pub struct MracRd3 {
     theta_norm_max: f64,
     adaptation_enabled: bool,
     theta_initial: [f64; THETA_LEN],
+    /// Whether θ(0) was given (θ* of a model, or values), not θ(0) = 0 (whose c0 least squares
+    /// lifts to mrac.ls.c0_min).
+    warm_started: bool,
     rho_initial: f64,
     /// Wm in output-derivative coordinates; used for ym (on r) and the φ/uf bank.
     wm: Zoh<3>,
@@ -355,6 +368,7 @@ impl MracRd3 {
             theta_norm_max: cfg.theta_norm_max,
             adaptation_enabled: cfg.adaptation_enabled,
             theta_initial,
+            warm_started: cfg.theta_initial[..cfg.theta_initial_len].iter().any(|v| *v != 0.0),
             rho_initial: cfg.rho_initial,
             wm: unity_dc_lowpass(cfg.wm_denominator(), dt_s)?,
             model_state: Vector3::zeros(),
@@ -426,10 +440,7 @@ impl MracRd3 {
     fn trip_guard(&mut self, y_mm: f64) {
         self.guard_trips += 1;
         self.fallback_active = true;
-        self.theta = Vector6::from(self.nominal.theta);
-        self.rho = self.nominal.rho;
-        self.theta_f = Vector3::zeros();
-        self.ls.reset_covariance();
+        self.restart_estimate(self.nominal.theta, self.nominal.rho, true);
         if self.guard_fallback == GuardFallback::Gradient {
             self.law = AdaptationLaw::Gradient;
         }
@@ -455,12 +466,20 @@ impl MracRd3 {
 
     /// θ and ρ back to their initial values (filters and reference model untouched).
     pub fn reset_adaptation(&mut self) {
-        self.theta = Vector6::from(self.theta_initial);
-        self.rho = self.rho_initial;
-        self.theta_f = Vector3::zeros();
-        self.ls.reset_covariance();
+        self.restart_estimate(self.theta_initial, self.rho_initial, self.warm_started);
         self.law = self.configured_law;
         self.fallback_active = false;
+    }
+
+    /// θ, ρ onto a starting point, the friction terms at 0 and least squares' covariance at
+    /// P(0), or at P(0)/MOTION_RESTART_CONFIDENCE where a law that has run restarts at a
+    /// model-based point (θ* or a given θ(0), not θ(0) = 0): the axis is moving then.
+    fn restart_estimate(&mut self, theta: [f64; THETA_LEN], rho: f64, model_based: bool) {
+        self.theta = Vector6::from(theta);
+        self.rho = rho;
+        self.theta_f = Vector3::zeros();
+        let in_motion = self.primed && model_based;
+        self.ls.restart_covariance(if in_motion { MOTION_RESTART_CONFIDENCE } else { 1.0 });
     }
 
     /// Reference-model output ym = Wm·r [mm] at the last `update`.
@@ -681,15 +700,17 @@ impl MracRd3 {
             self.wm_f = Matrix3::zeros();
             self.omega_f = Vector3::zeros();
         }
+        // It starts from θ(0) with the axis moving.
+        self.restart_estimate(self.theta_initial, self.rho_initial, self.warm_started);
         true
     }
 
     /// Least squares taking over the axis again after another law ran: its estimate is stale
     /// (it did not adapt meanwhile, and its covariance still claims the confidence of then), so a
-    /// warm-started law restarts from θ(0) = θ* with P(0); a law started from θ(0) = 0 keeps
-    /// its estimate (better than none).
+    /// warm-started law restarts from θ(0) = θ* (trusted, see `restart_estimate`); a law
+    /// started from θ(0) = 0 keeps its estimate (better than none).
     pub fn restart_stale_estimate(&mut self) {
-        if self.configured_law == AdaptationLaw::LeastSquares && self.theta_initial.iter().any(|v| *v != 0.0) {
+        if self.configured_law == AdaptationLaw::LeastSquares && self.warm_started {
             let (trips, fallback) = (self.guard_trips, self.fallback_active);
             self.reset_adaptation();
             self.guard_trips = trips;
