@@ -147,17 +147,18 @@ impl ClosedLoop {
         let output = match &self.last {
             Some((last, _)) if !answered => {
                 (self.sent_v[k % SENT_KEPT], self.planned_v[k % SENT_KEPT]) = (f64::NAN, f64::NAN);
-                last.clone()
+                *last
             }
             _ => {
-                // The period since the last cycle, as a node measures it between two stamps.
+                // The period since the last cycle, as a node measures it between two stamps (its
+                // last bits decay the bumpless offset after a switch).
                 let period_s = match self.last {
-                    Some((_, step)) if step + 1 != self.step => time_s - stamp_seconds(step as i64 * self.period_ns),
-                    _ => self.period_ns as f64 * 1e-9,
+                    Some((_, step)) => time_s - stamp_seconds(step as i64 * self.period_ns),
+                    None => self.period_ns as f64 * 1e-9,
                 };
                 let output = self.supervisor.update(time_s, period_s, measured_m);
                 (self.sent_v[k % SENT_KEPT], self.planned_v[k % SENT_KEPT]) = (output.command_v, output.planned_command_v);
-                self.last = Some((output.clone(), self.step));
+                self.last = Some((output, self.step));
                 output
             }
         };
