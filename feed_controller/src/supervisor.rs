@@ -21,10 +21,12 @@
 //! A gap beyond [`MAX_BRIDGED_PERIODS`] is a stalled loop, not a lost sample: one step, as
 //! before; beyond `measurement_timeout_s` the laws restart from the measurement.
 //!
-//! A switch or re-tune removes the residual command difference with an offset
-//! `u_prev_applied − u_new` that decays with time constant `bumpless.transfer_time_s`: the command
-//! does not jump. A non-finite or stale measurement commands 0 V, raises [`Fault`] and integrates
-//! nothing; on recovery the laws are re-aligned and the command ramps in from 0 V.
+//! A switch or re-tune removes the residual command difference with an offset that decays with
+//! time constant `bumpless.transfer_time_s`: at the first sample of the new configuration the
+//! command is the last one plus the step the outgoing law takes there (a copy of it runs that
+//! sample), so the command neither jumps nor stops for a sample where its law was moving it.
+//! A non-finite or stale measurement commands 0 V, raises [`Fault`] and integrates nothing; on
+//! recovery the laws are re-aligned and the command ramps in from 0 V.
 //!
 //! The laws work in the paper's units (mm): `update` is the one boundary where the SI measurement and
 //! reference become mm and the laws' outputs become SI again ([`Millimetre`]'s conversion, the one
@@ -145,9 +147,15 @@ pub struct Supervisor {
     mrac_rd3: MracRd3,
     /// Bumpless offset currently added to the active law's command [V].
     offset_v: f64,
-    /// At the next good sample, set the offset so the command continues from `last_applied_v`.
+    /// At the next good sample, set the offset so the command continues from `last_applied_v`
+    /// (plus the step of the outgoing law, if there is one).
     pending_bumpless: bool,
+    /// The law that drove the axis before a switch or re-tune, as it was then: run once more at
+    /// the next sample for the step it would have taken.
+    outgoing: Option<OutgoingLaw>,
     last_applied_v: f64,
+    /// The active law's own command (without compensation and offset) of the last cycle [V].
+    last_law_v: f64,
     /// At the next good sample, restart the reference from the measurement (after a fault or an
     /// interruption).
     restart_reference: bool,
@@ -186,7 +194,9 @@ impl Supervisor {
             mrac_rd3: MracRd3::try_new(&config.mrac_rd3, config.period_s)?,
             offset_v: 0.0,
             pending_bumpless: false,
+            outgoing: None,
             last_applied_v: 0.0,
+            last_law_v: f64::NAN,
             restart_reference: false,
             needs_align: true,
             started: false,
@@ -234,9 +244,9 @@ impl Supervisor {
     }
 
     /// Swaps in a new configuration between two cycles. Laws whose design changed are rebuilt
-    /// (a re-tuned MRAC restarts from `mrac.theta_initial`) and aligned with the plant as the
-    /// observer sees it; a change of the active law or of its design is bumpless. On error nothing
-    /// changes.
+    /// (a re-tuned MRAC keeps its estimate where it would learn the same, else restarts from
+    /// `mrac.theta_initial`) and aligned with the plant as the observer sees it; a change of the
+    /// active law or of its design is bumpless. On error nothing changes.
     pub fn reconfigure(&mut self, config: &ControllerConfig) -> Result<(), ConfigError> {
         let old = self.config;
         let rate_changed = config.period_s != old.period_s;
@@ -246,6 +256,7 @@ impl Supervisor {
         let new_paper = if paper_changed { Some(MracPaper::try_new(&config.mrac_paper, config.period_s)?) } else { None };
         let new_rd3 = if rd3_changed { Some(MracRd3::try_new(&config.mrac_rd3, config.period_s)?) } else { None };
 
+        let outgoing = OutgoingLaw::of(active_law(&old), self);
         let estimate = self.pole_placement.estimate();
         let (y, v, a, u) = (self.last_y_mm, estimate[1], estimate[2], self.last_applied_v);
         let pp_changed = config.pole_placement != old.pole_placement;
@@ -304,6 +315,10 @@ impl Supervisor {
                 ActiveLaw::MracRd3 => rd3_changed,
             };
         if active_changed && self.started {
+            // Two changes before a sample: the law that drove the axis is the first one's.
+            if !self.pending_bumpless {
+                self.outgoing = Some(outgoing);
+            }
             self.pending_bumpless = true;
         }
         self.reference.set_stroke(config.stroke);
@@ -551,7 +566,13 @@ impl Supervisor {
         let compensation_v = friction_v + thrust_v;
         let law_command_v = if law.command_v.is_finite() { law.command_v + compensation_v } else { 0.0 };
         if self.pending_bumpless {
-            self.offset_v = self.last_applied_v - law_command_v;
+            // Over a gap the copy would take the gap's motion for one period's: no step then.
+            let outgoing_step_v = match self.outgoing.take() {
+                Some(mut old) if missing == 0 => old.update(y_mm, &r) - self.last_law_v,
+                _ => 0.0,
+            };
+            let outgoing_step_v = if outgoing_step_v.is_finite() { outgoing_step_v } else { 0.0 };
+            self.offset_v = self.last_applied_v + outgoing_step_v - law_command_v;
             self.pending_bumpless = false;
         }
         let unsaturated = law_command_v + self.offset_v;
@@ -572,6 +593,7 @@ impl Supervisor {
         let offset_now = self.offset_v;
         self.decay_offset(period_s);
         self.last_applied_v = command;
+        self.last_law_v = law.command_v;
         self.last_y_mm = y_mm;
         self.started = true;
         self.output(time_s, reference, position_m, &law, command, unsaturated, saturated, offset_now, Fault::None)
@@ -679,6 +701,9 @@ impl Supervisor {
         self.offset_v = 0.0;
         self.needs_align = true;
         self.pending_bumpless = self.started;
+        // The laws restart: the command ramps in from 0 V, not on any law's step.
+        self.outgoing = None;
+        self.last_law_v = f64::NAN;
         self.restart_reference = self.started;
     }
 
@@ -783,6 +808,34 @@ impl Supervisor {
             mrac_fallback_active: self.mrac_rd3.fallback_active(),
             drill_phase: None,
             planned_command_v: f64::NAN,
+        }
+    }
+}
+
+/// A copy of the law that drove the axis before a switch or re-tune.
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)] // inline, as the laws themselves: a Box would allocate
+enum OutgoingLaw {
+    PolePlacement(PolePlacement),
+    MracPaper(MracPaper),
+    MracRd3(MracRd3),
+}
+
+impl OutgoingLaw {
+    fn of(law: ActiveLaw, sup: &Supervisor) -> OutgoingLaw {
+        match law {
+            ActiveLaw::PolePlacement => OutgoingLaw::PolePlacement(sup.pole_placement.clone()),
+            ActiveLaw::MracPaper => OutgoingLaw::MracPaper(sup.mrac_paper.clone()),
+            ActiveLaw::MracRd3 => OutgoingLaw::MracRd3(sup.mrac_rd3.clone()),
+        }
+    }
+
+    /// Its command at this sample [V].
+    fn update(&mut self, y_mm: f64, r: &ReferenceMm) -> f64 {
+        match self {
+            OutgoingLaw::PolePlacement(law) => law.update(y_mm, r).command_v,
+            OutgoingLaw::MracPaper(law) => law.update(y_mm, r).command_v,
+            OutgoingLaw::MracRd3(law) => law.update(y_mm, r).command_v,
         }
     }
 }

@@ -1,9 +1,12 @@
 //! The real feed_controller binary in a closed loop over DDS with a lockstep plant played by the
-//! test: it must equal feed_sim's offline loop, and a live controller switch must be bumpless.
+//! test: it must equal feed_sim's offline loop, and a live controller switch must be feed_sim's
+//! switch at the same sample (bumpless: at the switch the command is the one pole placement would
+//! have sent; feed_sim's `live_switch` test checks the switch at every instant of the sine).
 
 mod node_support;
 
-use feed_sim::{ClosedLoop, SimArgs, SimSetup};
+use feed_params::Value;
+use feed_sim::{ClosedLoop, ScheduledChange, SimArgs, SimSetup, CONTROLLER_NODE};
 use node_support::*;
 use ros2_client::ParameterValue;
 
@@ -111,7 +114,25 @@ async fn live_switch_to_mrac_through_the_parameter_service_is_bumpless() {
     let at = around.iter().position(|j| *j == max_jump).unwrap() + switched_at - 5;
     let before = jumps[100..590].iter().cloned().fold(0.0, f64::max);
     eprintln!("switch at cycle {switched_at}: max step-to-step command change {max_jump:.4} V after (at cycle {at}), {before:.4} V before");
-    assert!(max_jump <= 0.5, "command jumped by {max_jump} V at the switch");
+    // feed_sim without the switch, and with it at the sample the node switched.
+    let offline = |changes: Vec<ScheduledChange>| -> Vec<f64> {
+        let mut setup = paper_sine_setup();
+        setup.changes = changes;
+        let mut sim = ClosedLoop::new(&setup).unwrap();
+        (0..commands.len()).map(|_| sim.step().output.command_v).collect()
+    };
+    let unswitched = offline(vec![]);
+    let at_s = feed_sim::stamp_seconds(switched_at as i64 * period_ns);
+    let switched = offline(vec![ScheduledChange { at_s, node: CONTROLLER_NODE, name: "controller".into(), value: Value::string("mrac") }]);
+    assert!(
+        (commands[switched_at] - unswitched[switched_at]).abs() < 1e-9,
+        "at the switch {} V, pole placement would have sent {} V",
+        commands[switched_at],
+        unswitched[switched_at]
+    );
+    for (k, (got, want)) in commands.iter().zip(&switched).enumerate() {
+        assert_eq!(got.to_bits(), want.to_bits(), "cycle {k}: {got} V over DDS, {want} V in feed_sim switched at cycle {switched_at}");
+    }
     assert_eq!(peer.get_param("controller").await, ParameterValue::String("mrac".into()));
     assert!(controller.log_text().contains("controller pole_placement -> mrac"), "{}", controller.log_text());
 }

@@ -1,14 +1,14 @@
 //! A live switch pole_placement → mrac through the controller's parameter service, on the paper sine
-//! with the plant in lockstep at 1 kHz (exact stamps, so the check sees the switch and nothing else —
-//! a realtime plant that falls behind under load publishes catch-up bursts whose commands jump by
-//! volts with no switch at all): the command at the switch sample is the one before it, none within
-//! ±0.25 s of the switch saturates, and feed/controller_state shows mrac from then on. Domain 12.
+//! with the plant in lockstep at 1 kHz on simulated time (exact stamps, and no measurement timeout
+//! on a loaded host, as in `lockstep_matches_feed_sim`): every command is feed_sim's, switched at
+//! the sample the node switched, bit for bit; at the switch the command is the one pole placement
+//! would have sent; feed/controller_state shows mrac from then on. Domain 12.
 //!
 //! After the switch the command moves as MRAC moves it: its c0 = 15.5 V/mm feeds the reference
 //! through, so where pole placement left the axis stuck at a reversal while the reference ran on
-//! (2.125–2.145 s) it ramps by up to 1.28 V a period, against 0.41 V for MRAC running alone. The
+//! (2.125–2.145 s) it ramps by up to 1.1 V a period, against 0.41 V for MRAC running alone. The
 //! tracking that follows is no worse than either law's: feed_sim's `live_switch` test checks that
-//! at every instant of the sine; this test checks the node does the switch.
+//! at every instant of the sine; this test checks the node does feed_sim's switch.
 
 use feed_msgs::msg::{ControllerState, DriveCommand};
 use feed_system_tests::peer::Peer;
@@ -18,13 +18,13 @@ use ros2_client::ParameterValue;
 use std::time::Duration;
 
 const DOMAIN: u16 = 12;
-const LIMIT_V: f64 = 10.0;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn live_switch_is_bumpless() {
     let dir = scratch_dir("live_switch_is_bumpless");
     let mut peer = Peer::new(DOMAIN, "switch_test");
-    let mut controller = rig::controller(DOMAIN, &dir, rig::PAPER_SINE_PARAMS);
+    let sim_time = ("use_sim_time", "true");
+    let mut controller = rig::controller(DOMAIN, &dir, &[rig::PAPER_SINE_PARAMS, &[sim_time]].concat());
     let deep = feed_ros::qos::reliable_depth(30_000);
     let states = peer
         .record::<ControllerState>(&CONTROLLER_STATE.absolute(), &deep, 1)
@@ -35,7 +35,7 @@ async fn live_switch_is_bumpless() {
     params.wait_for_services(&peer.node).await.unwrap();
     assert_eq!(params.get("controller").await, ParameterValue::String("pole_placement".into()));
 
-    let mut plant = rig::plant(DOMAIN, &dir, &[("mode", "lockstep"), ("rate_hz", "1000.0"), ("duration_s", "600")]);
+    let mut plant = rig::plant(DOMAIN, &dir, &[("mode", "lockstep"), ("rate_hz", "1000.0"), ("duration_s", "600"), sim_time]);
     // 2 s of pole placement (past the start-up transient), then the switch.
     states
         .wait_for(2000, Duration::from_secs(30))
@@ -98,16 +98,41 @@ async fn live_switch_is_bumpless() {
     let csv: String = cmds.iter().map(|(t, u)| format!("{},{u}\n", t - switch_stamp)).collect();
     let csv_path = dir.join("commands_around_switch.csv");
     std::fs::write(&csv_path, csv).unwrap();
-    let at = cmds.iter().position(|c| c.0 == worst_at).unwrap();
+    let at = cmds.iter().position(|c| c.0 == worst_at).unwrap_or(0);
     let context: Vec<String> = cmds[at.saturating_sub(5)..(at + 5).min(cmds.len())]
         .iter()
         .map(|(t, u)| format!("{:+.3} ms: {u:+.4} V", (t - switch_stamp) as f64 * 1e-6))
         .collect();
     eprintln!("around the largest change:\n  {}\n(all commands: {})", context.join("\n  "), csv_path.display());
-    let at_switch = cmds.iter().position(|c| c.0 == switch_stamp).expect("no command stamped as the first mrac state");
-    let (before, first) = (cmds[at_switch - 1], cmds[at_switch]);
-    assert_eq!(first.0 - before.0, period_ns, "the sample before the switch has no command");
-    assert!((first.1 - before.1).abs() < 1e-9, "the command steps at the switch: {:+.6} V then {:+.6} V", before.1, first.1);
-    assert!(cmds.iter().filter(|c| near(c.0)).all(|c| c.1.abs() < LIMIT_V), "a command within ±0.25 s of the switch saturates");
+    // feed_sim without the switch, and with it at the node's switch sample.
+    let last_stamp = cmds.last().unwrap().0;
+    let offline = |changes: Vec<feed_sim::ScheduledChange>| -> Vec<f64> {
+        let mut setup = rig::feed_sim_setup(&[], rig::PAPER_SINE_YAML, feed_sim::stamp_seconds(last_stamp) + 0.01);
+        setup.changes = changes;
+        let mut sim = feed_sim::ClosedLoop::new(&setup).unwrap();
+        (0..=last_stamp / period_ns).map(|_| sim.step().output.command_v).collect()
+    };
+    let unswitched = offline(vec![]);
+    let switch_change = feed_sim::ScheduledChange {
+        at_s: feed_sim::stamp_seconds(switch_stamp),
+        node: feed_sim::CONTROLLER_NODE,
+        name: "controller".into(),
+        value: feed_params::Value::string("mrac"),
+    };
+    let switched = offline(vec![switch_change]);
+    let k_switch = (switch_stamp / period_ns) as usize;
+    let at_switch = cmds.iter().find(|c| c.0 == switch_stamp).expect("no command stamped as the first mrac state");
+    assert!(
+        (at_switch.1 - unswitched[k_switch]).abs() < 1e-9,
+        "at the switch {} V, pole placement would have sent {} V",
+        at_switch.1,
+        unswitched[k_switch]
+    );
+    assert!(cmds.len() as i64 > last_stamp / period_ns - 10, "only {} commands up to {last_stamp} ns", cmds.len());
+    for (t, u) in &cmds {
+        let want = switched[(t / period_ns) as usize];
+        assert_eq!(u.to_bits(), want.to_bits(), "command at {:.3} s: {u} V over DDS, {want} V in feed_sim switched at {:.3} s", *t as f64 * 1e-9, switch_stamp as f64 * 1e-9);
+    }
+    eprintln!("live_switch_is_bumpless: {} commands equal feed_sim's switched at the same sample, bit for bit", cmds.len());
     controller.assert_running();
 }

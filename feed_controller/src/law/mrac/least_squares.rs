@@ -118,6 +118,16 @@ impl LeastSquares {
         }
     }
 
+    /// Takes over `old`'s information R where it is in the same coordinates (the same
+    /// parameters, scaled alike); returns whether it did.
+    pub fn carry_information(&mut self, old: &LeastSquares) -> bool {
+        let same = self.active == old.active && self.scale == old.scale;
+        if same {
+            self.r = old.r;
+        }
+        same
+    }
+
     pub fn prediction_error_v(&self) -> f64 {
         self.prediction_error_v
     }

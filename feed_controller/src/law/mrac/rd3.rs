@@ -671,8 +671,11 @@ impl MracRd3 {
     /// regressor filters, the reference model and the friction regressor's filters of `old`
     /// when both use the same filters (rate, Λ, Wm): they describe the plant's true history,
     /// where `align` could only guess a steady state (with friction, a least-squares law started
-    /// on guessed filters and P(0) took a 30 mm transient from a running gradient law). θ starts
-    /// from `mrac.theta_initial` as any re-tuned law does. Returns whether it carried over.
+    /// on guessed filters and P(0) took a 30 mm transient from a running gradient law). The
+    /// estimate carries over too where the law would learn the same thing (same adaptation law,
+    /// friction regressor, θ(0) and nominal model: a re-tuned gain, forgetting, dead zone or
+    /// guard); otherwise θ starts from `mrac.theta_initial`. Returns whether the filters carried
+    /// over.
     pub fn carry_over(&mut self, old: &MracRd3) -> bool {
         let same_filters = self.dt_s == old.dt_s && self.filter_pole == old.filter_pole && self.wm == old.wm;
         if !same_filters || !old.primed {
@@ -700,8 +703,19 @@ impl MracRd3 {
             self.wm_f = Matrix3::zeros();
             self.omega_f = Vector3::zeros();
         }
-        // It starts from θ(0) with the axis moving.
-        self.restart_estimate(self.theta_initial, self.rho_initial, self.warm_started);
+        let same_estimate = self.configured_law == old.configured_law
+            && self.friction_regressor == old.friction_regressor
+            && self.theta_initial == old.theta_initial
+            && self.nominal == old.nominal;
+        if same_estimate && self.ls.carry_information(&old.ls) {
+            // Restarting it dropped the learnt friction terms (3.5 V of Wm·u at once), and the
+            // command rang by ±13 V on a re-tuned dead zone.
+            (self.theta, self.rho, self.theta_f) = (old.theta, old.rho, old.theta_f);
+            self.guard_trips = old.guard_trips;
+        } else {
+            // It starts from θ(0) with the axis moving.
+            self.restart_estimate(self.theta_initial, self.rho_initial, self.warm_started);
+        }
         true
     }
 
