@@ -248,6 +248,7 @@ impl Supervisor {
     /// `mrac.theta_initial`) and aligned with the plant as the observer sees it; a change of the
     /// active law or of its design is bumpless. On error nothing changes.
     pub fn reconfigure(&mut self, config: &ControllerConfig) -> Result<(), ConfigError> {
+        check_law_for_cycle(config, self.cycle_running())?;
         let old = self.config;
         let rate_changed = config.period_s != old.period_s;
         // Build first, commit after: a failure leaves everything as it was.
@@ -360,6 +361,9 @@ impl Supervisor {
     /// last measured position): one at a time, or, with `drill.preempt`, the running one ends as
     /// aborted and this one starts. A rejected goal changes nothing.
     pub fn start_cycle(&mut self, goal: &DrillGoal) -> Result<(), GoalRejection> {
+        if self.config.controller != ControllerKind::PolePlacement {
+            return Err(GoalRejection::NotUnderPolePlacement { controller: self.config.controller.name() });
+        }
         let plan = goal.plan(&self.config.drill, &self.config.stroke, &self.config.limits, self.last_position_m)?;
         if let Some(running) = self.cycle.as_mut().filter(|c| !c.finished()) {
             if !self.config.drill.preempt {
@@ -810,6 +814,26 @@ impl Supervisor {
             planned_command_v: f64::NAN,
         }
     }
+}
+
+/// Why drill cycles run under pole placement only: measured on precision.yaml + drill.yaml, a
+/// cycle started under MRAC aborted in its approach (1.5 mm behind), and a switch to MRAC 3 s
+/// into the feed aborted the hole with the axis 26 mm off its reference.
+pub const MRAC_DRILLS_OFF_COURSE: &str = "MRAC follows its reference model, whose lag exceeds drill.max_following_error_m at a cycle's speeds (set controller to pole_placement)";
+
+/// The check of a new configuration against a running drill cycle (`cycle_running`): the
+/// parameter service's, before it answers, and `reconfigure`'s.
+pub fn check_law_for_cycle(config: &ControllerConfig, cycle_running: bool) -> Result<(), ConfigError> {
+    if !cycle_running || config.controller == ControllerKind::PolePlacement {
+        return Ok(());
+    }
+    Err(ConfigError::Invalid {
+        name: "controller",
+        reason: format!(
+            "stays pole_placement while a drill cycle runs (cancel the goal first), not {}: {MRAC_DRILLS_OFF_COURSE}",
+            config.controller.name()
+        ),
+    })
 }
 
 /// A copy of the law that drove the axis before a switch or re-tune.

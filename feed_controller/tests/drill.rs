@@ -271,3 +271,39 @@ fn the_thrust_estimate_reads_the_thrust_also_where_adaptive_friction_compensatio
         assert!((mean - thrust_v).abs() < 0.2, "{mode}: thrust estimate {mean:.3} V for {thrust_v} V");
     }
 }
+
+/// Drill cycles run under pole placement: MRAC follows its reference model, whose lag exceeds
+/// the following-error bound at a cycle's speeds (a cycle under it aborted in its approach, a
+/// switch to it mid-feed aborted the hole 26 mm off). A goal under MRAC is refused with the
+/// reason; a switch to MRAC while a cycle runs is refused and changes nothing; after the cycle
+/// it is allowed.
+#[test]
+fn drill_cycles_run_under_pole_placement_and_keep_it_while_they_run() {
+    let mrac = |sup: &Supervisor| ControllerConfig { controller: feed_controller::supervisor::ControllerKind::Mrac, ..*sup.config() };
+    let (mut sup, mut p) = (supervisor(&[("controller", Value::string("mrac"))]), plant());
+    settled(&mut sup, &mut p);
+    let e = sup.start_cycle(&GOAL).unwrap_err();
+    assert_eq!(e, GoalRejection::NotUnderPolePlacement { controller: "mrac" });
+    assert!(e.to_string().contains("reference model") && e.to_string().contains("pole_placement"), "{e}");
+    assert!(!sup.cycle_running());
+
+    let (mut sup, mut p) = (supervisor(&[]), plant());
+    settled(&mut sup, &mut p);
+    sup.start_cycle(&GOAL).unwrap();
+    let mut refusals = 0;
+    let out = run(&mut sup, &mut p, 20_000, |k, sup, _| {
+        if k == 1500 {
+            let before = *sup.config();
+            let e = sup.reconfigure(&mrac(sup)).unwrap_err().to_string();
+            assert!(e.contains("stays pole_placement while a drill cycle runs"), "{e}");
+            assert_eq!(*sup.config(), before);
+            refusals += 1;
+        }
+    });
+    assert_eq!(refusals, 1);
+    assert!(out.iter().all(|(o, _)| o.controller == feed_controller::supervisor::ControllerKind::PolePlacement));
+    assert!(sup.take_cycle_result().unwrap().success());
+    let to_mrac = mrac(&sup);
+    sup.reconfigure(&to_mrac).unwrap();
+    assert_eq!(sup.active(), feed_controller::supervisor::ControllerKind::Mrac);
+}

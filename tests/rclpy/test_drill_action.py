@@ -5,7 +5,8 @@ the cycle's figures are the same every run, and the same as feed_sim's offline r
 1. A blind hole: accepted; feedback phases in order at drill.feedback_rate_hz of simulated time;
    the result's fields; the same figures as `feed_sim --cycle` of the same goal; the phase on
    feed/controller_state; setpoints sent while it runs are refused and counted.
-2. Rejections with their reasons (on /rosout): invalid goals, a second goal while one runs.
+2. Rejections with their reasons (on /rosout): invalid goals, a second goal while one runs, a goal
+   under MRAC; a switch to MRAC while a cycle runs is refused (set_parameters answers why).
 3. Cancel mid-feed: a controlled retract to retract_position, status CANCELED; a cancel of a
    goal that has ended is answered GOAL_TERMINATED.
 4. Faults abort with their reason: the plant's thrust raised beyond drill.max_thrust_v, the plant
@@ -272,6 +273,23 @@ def test_a_second_goal_is_rejected_while_one_runs(cell):
     cell.rejected_with(SHORT, "one goal at a time")
     response = cell.wait(handle.get_result_async(), "get_result", timeout=120)
     assert response.status == GoalStatus.STATUS_SUCCEEDED, response
+
+
+def test_the_controller_stays_pole_placement_while_a_cycle_runs(cell):
+    handle, _ = cell.send(**SHORT)
+    assert handle.accepted
+    r = cell.wait(cell.controller_params.set_parameters([Parameter("controller", value="mrac")]), "set controller")
+    assert not r.results[0].successful, "a switch to mrac was accepted while a cycle runs"
+    assert "while a drill cycle runs" in r.results[0].reason, r.results[0].reason
+    response = cell.wait(handle.get_result_async(), "get_result", timeout=120)
+    assert response.status == GoalStatus.STATUS_SUCCEEDED, response
+    assert cell.last_state.controller == "pole_placement"
+    # between cycles the switch is allowed, and a goal under MRAC is refused with the reason
+    cell.set(cell.controller_params, "controller", "mrac")
+    try:
+        cell.rejected_with(SHORT, "runs under pole placement", "reference model")
+    finally:
+        cell.set(cell.controller_params, "controller", "pole_placement")
 
 
 def test_cancel_mid_feed_retracts(cell):

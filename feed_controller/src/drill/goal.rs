@@ -43,6 +43,8 @@ pub enum GoalRejection {
     StartsPastApproach { position_m: f64, approach_m: f64 },
     #[error("a drill cycle is running (drill.preempt = false): one goal at a time")]
     Busy,
+    #[error("a drill cycle runs under pole placement, and controller is {controller}: {}", crate::supervisor::MRAC_DRILLS_OFF_COURSE)]
+    NotUnderPolePlacement { controller: &'static str },
     #[error("the axis has no valid position measurement yet")]
     NoMeasurement,
 }

@@ -1,6 +1,8 @@
 //! The loop: one control cycle per `feed/joint_states` sample, references and parameter sets
 //! between cycles, the measurement timeout on a tick.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::drill_action::{self, FromLoop, ToLoop};
@@ -55,6 +57,13 @@ struct Counters {
 }
 
 /// The loop's state: the supervisor, the configuration in force and the counters.
+/// The loop's side of the drill action: feedback and results to the action task, and whether a
+/// cycle runs to the parameter service.
+pub struct DrillLink {
+    pub events: mpsc::UnboundedSender<FromLoop>,
+    pub cycle_running: Arc<AtomicBool>,
+}
+
 pub struct Node {
     supervisor: Supervisor,
     params: ParamSet,
@@ -78,6 +87,8 @@ pub struct Node {
     /// To the `feed/drill_cycle` action task: feedback and results.
     drill_events: mpsc::UnboundedSender<FromLoop>,
     drill_goal: Option<ActionGoal>,
+    /// Whether a drill cycle runs, for the parameter service's check (`params::validate`).
+    cycle_running: Arc<AtomicBool>,
 }
 
 impl Node {
@@ -88,7 +99,7 @@ impl Node {
         clock: NodeClock,
         log: Logger,
         out: Outputs,
-        drill_events: mpsc::UnboundedSender<FromLoop>,
+        drill: DrillLink,
     ) -> Node {
         let gate = SampleGate::new(config.sample_limits);
         Node {
@@ -108,8 +119,9 @@ impl Node {
             timed_out: false,
             period_mismatch: false,
             guard_trips: 0,
-            drill_events,
+            drill_events: drill.events,
             drill_goal: None,
+            cycle_running: drill.cycle_running,
         }
     }
 
@@ -254,6 +266,7 @@ impl Node {
                         goal.surface_position, goal.depth, goal.feed_rate, goal.dwell_time, goal.retract_position, goal.peck_depth
                     ));
                     self.drill_goal = Some(ActionGoal { id, next_feedback_s: f64::NEG_INFINITY });
+                    self.cycle_running.store(true, Ordering::Relaxed);
                     let _ = reply.send(Ok(()));
                 }
                 Err(e) => {
@@ -271,6 +284,7 @@ impl Node {
     /// After a cycle of the loop: the goal's feedback when due (on the samples' clock, so a
     /// lockstep run gives the same feedback every time), its result once the cycle has ended.
     fn after_drill_step(&mut self, time_s: f64) {
+        self.cycle_running.store(self.supervisor.cycle_running(), Ordering::Relaxed);
         let Some(goal) = &mut self.drill_goal else { return };
         if time_s >= goal.next_feedback_s {
             if let Some(f) = self.supervisor.cycle_feedback() {

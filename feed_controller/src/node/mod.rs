@@ -39,6 +39,8 @@ pub mod params;
 use crate::params::{ControllerConfig, PARAMS};
 use crate::supervisor::Supervisor;
 use feed_ros::{exit, NodeShell};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 /// How long the node lingers after its last 0 V command so the DDS writer can deliver it (and
@@ -48,7 +50,11 @@ const SHUTDOWN_LINGER: Duration = Duration::from_millis(150);
 /// Runs the node with `argv` (program name first) until SIGINT/SIGTERM and returns the process
 /// exit code. Must be called inside a multi-threaded tokio runtime.
 pub async fn run(argv: impl IntoIterator<Item = String>) -> i32 {
-    let mut shell = match NodeShell::start(&PARAMS, argv, params::validate) {
+    // The loop keeps it; the parameter service refuses a switch of law while a cycle runs.
+    let cycle_running = Arc::new(AtomicBool::new(false));
+    let running = cycle_running.clone();
+    let validate = move |p: &feed_params::ParamSet| params::validate(p, running.load(Ordering::Relaxed));
+    let mut shell = match NodeShell::start(&PARAMS, argv, validate) {
         Ok(s) => s,
         Err(e) => return e.report(),
     };
@@ -83,7 +89,8 @@ pub async fn run(argv: impl IntoIterator<Item = String>) -> i32 {
             Ok(link) => link,
             Err(e) => return fail(feed_msgs::topics::DRILL_CYCLE.name, &e),
         };
-    let mut node = control_loop::Node::new(supervisor, params, config, shell.clock(), log.clone(), outputs, drill_events);
+    let drill = control_loop::DrillLink { events: drill_events, cycle_running };
+    let mut node = control_loop::Node::new(supervisor, params, config, shell.clock(), log.clone(), outputs, drill);
     node.apply_initial_profile();
     log.info(&format!(
         "{}: {} on {}, commands on {}, rate {} Hz",

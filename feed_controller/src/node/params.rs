@@ -2,12 +2,15 @@
 //! validated whole by `ControllerConfig::from_params`, from the table in `crate::params`).
 
 use crate::params::ControllerConfig;
+use crate::supervisor::check_law_for_cycle;
 use feed_params::ParamSet;
 use std::time::Duration;
 
-/// The start-up and run-time check of a whole parameter set.
-pub fn validate(p: &ParamSet) -> Result<(), String> {
-    ControllerConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
+/// The start-up and run-time check of a whole parameter set, with or without a drill cycle
+/// running (the loop keeps that flag).
+pub fn validate(p: &ParamSet, cycle_running: bool) -> Result<(), String> {
+    let config = ControllerConfig::from_params(p).map_err(|e| e.to_string())?;
+    check_law_for_cycle(&config, cycle_running).map_err(|e| e.to_string())
 }
 
 /// How often the loop checks the measurement's age: four times per timeout, at most 1 kHz.
