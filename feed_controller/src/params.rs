@@ -87,7 +87,7 @@ pub static PARAMS: ParamTable = ParamTable {
     node: "feed_controller",
     params: &[
         choice("controller", "pole_placement", &["pole_placement", "mrac"],
-            "Control law driving the axis: pole placement with reduced-order observer (Section 2) or MRAC (Section 3). Switchable while running, bumplessly."),
+            "Control law driving the axis: pole placement with reduced-order observer (Section 2) or MRAC (Section 3). Switchable while running, bumplessly; drill cycles run under pole_placement (a goal under mrac, or a switch to it while a cycle runs, is refused)."),
         double("rate_hz", 1000.0, Range::DoubleAbove { min: 0.0, max: 20000.0 }, "Hz",
             "Control loop rate; the observer and MRAC filters are discretised for it (changing it re-designs them)."),
         feed_model::params::COMMAND_LIMIT_V,
