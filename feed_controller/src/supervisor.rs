@@ -257,7 +257,9 @@ impl Supervisor {
         let new_paper = if paper_changed { Some(MracPaper::try_new(&config.mrac_paper, config.period_s)?) } else { None };
         let new_rd3 = if rd3_changed { Some(MracRd3::try_new(&config.mrac_rd3, config.period_s)?) } else { None };
 
-        let outgoing = OutgoingLaw::of(active_law(&old), self);
+        // The law that drives the axis now, before any is rebuilt (kept if the change is
+        // bumpless; two changes before a sample keep the first one's).
+        let outgoing = (self.started && !self.pending_bumpless).then(|| OutgoingLaw::of(active_law(&old), self));
         let estimate = self.pole_placement.estimate();
         let (y, v, a, u) = (self.last_y_mm, estimate[1], estimate[2], self.last_applied_v);
         let pp_changed = config.pole_placement != old.pole_placement;
@@ -316,9 +318,8 @@ impl Supervisor {
                 ActiveLaw::MracRd3 => rd3_changed,
             };
         if active_changed && self.started {
-            // Two changes before a sample: the law that drove the axis is the first one's.
-            if !self.pending_bumpless {
-                self.outgoing = Some(outgoing);
+            if outgoing.is_some() {
+                self.outgoing = outgoing;
             }
             self.pending_bumpless = true;
         }
@@ -572,10 +573,10 @@ impl Supervisor {
         if self.pending_bumpless {
             // Over a gap the copy would take the gap's motion for one period's: no step then.
             let outgoing_step_v = match self.outgoing.take() {
-                Some(mut old) if missing == 0 => old.update(y_mm, &r) - self.last_law_v,
-                _ => 0.0,
-            };
-            let outgoing_step_v = if outgoing_step_v.is_finite() { outgoing_step_v } else { 0.0 };
+                Some(mut old) if missing == 0 => Some(old.update(y_mm, &r) - self.last_law_v).filter(|v| v.is_finite()),
+                _ => None,
+            }
+            .unwrap_or(0.0);
             self.offset_v = self.last_applied_v + outgoing_step_v - law_command_v;
             self.pending_bumpless = false;
         }

@@ -362,7 +362,6 @@ pub(crate) struct ParamTask {
     pub matched: MatchedReaders,
 }
 
-
 fn event(stamp: feed_msgs::builtin_interfaces::Time, node: &str) -> raw::ParameterEvent {
     raw::ParameterEvent {
         stamp: crate::clock::to_ros2_client(stamp),

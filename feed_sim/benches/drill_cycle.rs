@@ -5,12 +5,11 @@
 
 use std::time::Instant;
 
-use feed_sim::{SimArgs, SimSetup};
+use feed_sim::{params_file, SimArgs, SimSetup};
 
 fn main() {
-    let params = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch_scripts/params");
     let args = SimArgs {
-        params_files: vec![params.join("precision.yaml"), params.join("drill.yaml")],
+        params_files: vec![params_file("precision.yaml"), params_file("drill.yaml")],
         sets: vec!["feed_plant_sim.workpiece.thickness_m=0.05".into()],
         cycle_yaml: Some("{surface_position: 0.02, depth: 0.01, feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0}".into()),
         ..SimArgs::default()

@@ -13,7 +13,7 @@ use feed_controller::params::ControllerConfig;
 use feed_controller::supervisor::{ControllerOutput, Supervisor};
 use feed_plant_sim::{Plant, PlantConfig, PlantState};
 
-pub use setup::{parse_cycle_yaml, parse_reference_yaml, ScheduledChange, SetupError, SimArgs, SimSetup, CONTROLLER_NODE, PLANT_NODE};
+pub use setup::{params_file, parse_cycle_yaml, parse_reference_yaml, ScheduledChange, SetupError, SimArgs, SimSetup, CONTROLLER_NODE, PLANT_NODE};
 pub use summary::Summary;
 
 /// Nanoseconds in one loop period: time is kept in integer nanoseconds, as header stamps are, so

@@ -22,7 +22,7 @@ pub const MRAC: &str = "feed_controller.controller=mrac";
 pub const SINE_HZ: f64 = 2.0;
 
 pub fn precision_yaml() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../launch_scripts/params/precision.yaml")
+    crate::params_file("precision.yaml")
 }
 
 /// One run's samples, reduced to what the tests judge.

@@ -12,6 +12,11 @@ use feed_params::{parse_params_yaml_for, ParamSet, Value};
 use feed_plant_sim::command_timing::{AppliedCommand, CommandTiming};
 use serde::Deserialize;
 
+/// A params file of `launch_scripts/params/` by name (`precision.yaml`, `drill.yaml`, …).
+pub fn params_file(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch_scripts/params").join(name)
+}
+
 /// The paper's design, the base of every run (`launch_scripts/params/paper.yaml`).
 pub const PAPER_PARAMS_YAML: &str = include_str!("../../launch_scripts/params/paper.yaml");
 

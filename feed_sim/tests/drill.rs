@@ -3,13 +3,10 @@
 //! object, and the breakthrough of a through hole. `-- --nocapture` prints every figure.
 
 use feed_controller::drill::Phase;
-use feed_sim::{SimArgs, SimSetup};
+use feed_sim::{params_file, SimArgs, SimSetup};
 
 const BLIND: &str = "{surface_position: 0.02, depth: 0.01, feed_rate: 0.002, dwell_time: 0.2, retract_position: 0.0}";
 
-fn params_file(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch_scripts/params").join(name)
-}
 
 /// paper.yaml's Coulomb 0.2 V + Stribeck 0.1 V times `level`, the 1.5 V thrust at 2 mm/s, and
 /// a workpiece `thickness_m` thick at 20 mm.

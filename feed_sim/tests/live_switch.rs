@@ -5,14 +5,11 @@
 //! Switch instants 2.000–2.498 s, every 2 ms (a whole period of the sine's velocity, reversals and
 //! peaks included).
 
-use feed_sim::{ClosedLoop, SimArgs, SimSetup};
+use feed_sim::{params_file, ClosedLoop, SimArgs, SimSetup};
 
 const AFTER_STEPS: usize = 1000;
 const LIMIT_V: f64 = 10.0;
 
-fn params_file(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch_scripts/params").join(name)
-}
 
 struct Sample {
     command_v: f64,

@@ -56,7 +56,6 @@ struct Counters {
     skipped_stale: u64,
 }
 
-/// The loop's state: the supervisor, the configuration in force and the counters.
 /// The loop's side of the drill action: feedback and results to the action task, and whether a
 /// cycle runs to the parameter service.
 pub struct DrillLink {
@@ -64,6 +63,7 @@ pub struct DrillLink {
     pub cycle_running: Arc<AtomicBool>,
 }
 
+/// The loop's state: the supervisor, the configuration in force and the counters.
 pub struct Node {
     supervisor: Supervisor,
     params: ParamSet,
