@@ -173,17 +173,25 @@ def test_tracks_the_paper_sine_like_feed_sim(axis, user):
     # the profile starts when the controller receives it: find the first state that follows it
     user.spin_until(lambda: any(abs(s.reference) > 1e-3 for s in user.states), "the reference to move")
     t0 = min(stamp(s) for s in user.states if abs(s.reference) > 1e-3)
-    user.spin_until(lambda: any(stamp(s) >= t0 + 6.0 for s in user.states), "6 s of the sine", timeout=60)
-    window = [s for s in user.states if t0 + 4.0 <= stamp(s) <= t0 + 6.0]
     # A Python subscriber on a 2-core machine does not take all 1000 states/s (keep-last history
-    # overwrites; 350 of 2000 were seen): what matters is that no stretch is missing. With a sample at
-    # least every 20 ms the peak of the 2 Hz error is found to within 1 - cos(2π·2 Hz·10 ms) = 0.8 %.
+    # overwrites; 350 of 2000 were seen): what matters is that no stretch of the judged window is
+    # missing. With a sample at least every 20 ms the peak of the 2 Hz error is found to within
+    # 1 - cos(2π·2 Hz·10 ms) = 0.8 %. When this process is descheduled long enough for its socket
+    # buffer to overflow (a 107 ms hole once in CI), the window moves on by whole periods of the sine
+    # (the loop is periodic from 4 s on) to the first one without a hole.
+    for n in range(20):
+        start = t0 + 4.0 + 0.5 * n
+        user.spin_until(lambda: any(stamp(s) >= start + 2.0 for s in user.states[-50:]), f"{start - t0 + 2.0:.1f} s of the sine", timeout=60)
+        window = [s for s in user.states if start <= stamp(s) <= start + 2.0]
+        gaps = [stamp(b) - stamp(a) for a, b in zip(window, window[1:])]
+        if len(window) > 100 and max(gaps) < 0.02:
+            break
+        print(f"[{start - t0:.1f}, {start - t0 + 2.0:.1f}] s after the start: {len(window)} states, a {max(gaps, default=2.0) * 1e3:.1f} ms hole; the next period")
     assert len(window) > 100, f"only {len(window)} states in the 2 s window"
-    gaps = [stamp(b) - stamp(a) for a, b in zip(window, window[1:])]
-    assert max(gaps) < 0.02, f"a {max(gaps) * 1e3:.1f} ms hole in the received states"
+    assert max(gaps) < 0.02, f"a {max(gaps) * 1e3:.1f} ms hole in the received states, in every window of 20"
     peak = max(abs(s.tracking_error) for s in window)
     sim = feed_sim_peak(tmp, 6.0)
-    print(f"tracking error peak over [4, 6] s: DDS {peak * 1e3:.3f} mm, feed_sim {sim * 1e3:.3f} mm")
+    print(f"tracking error peak over [{start - t0:.1f}, {start - t0 + 2.0:.1f}] s: DDS {peak * 1e3:.3f} mm, feed_sim {sim * 1e3:.3f} mm")
     # Judged by the RMS (one descheduled moment on a 2-core machine can spike the peak): within 25 % of
     # feed_sim's here, where this Python process, busy taking 2 kHz of messages, shares the two cores
     # with the loop (the Rust system test realtime_tracks_like_feed_sim holds the 10 % bar without it);
@@ -191,7 +199,7 @@ def test_tracks_the_paper_sine_like_feed_sim(axis, user):
     # of the parameter services in later tests: not done.)
     rms = (sum(s.tracking_error ** 2 for s in window) / len(window)) ** 0.5
     sim_rms = feed_sim_rms(tmp, 6.0)
-    print(f"tracking error RMS over [4, 6] s: DDS {rms * 1e3:.3f} mm, feed_sim {sim_rms * 1e3:.3f} mm")
+    print(f"tracking error RMS over [{start - t0:.1f}, {start - t0 + 2.0:.1f}] s: DDS {rms * 1e3:.3f} mm, feed_sim {sim_rms * 1e3:.3f} mm")
     assert 4e-3 < sim < 6e-3, f"feed_sim's peak {sim * 1e3:.3f} mm is not the paper's ~5 mm"
     assert abs(rms / sim_rms - 1.0) < 0.25, f"DDS RMS {rms} m vs feed_sim {sim_rms} m"
     assert peak < 2 * sim, f"DDS peak {peak} m vs feed_sim {sim} m"
