@@ -51,7 +51,7 @@ pub use discovery::DiscoveryRange;
 pub use error::{NameError, ShellError, StartError};
 pub use logging::{Level, Logger};
 pub use names::{NodeIdentity, Remap};
-pub use params::descriptor;
+pub use params::{descriptor, CommitGate};
 pub use shell::{domain_id_from_env, NodeShell};
 pub use signal::{shutdown_signal, Signal};
 

@@ -360,7 +360,16 @@ pub(crate) struct ParamTask {
     pub node_fq_name: String,
     /// The node's writers' matched readers: a reply waits for the client's (`respond`).
     pub matched: MatchedReaders,
+    /// Held from validating a request to delivering its set ([`ParamTask::apply_and_commit`]).
+    pub commit_gate: CommitGate,
 }
+
+/// A lock the parameter service holds from validating a request to delivering the accepted set
+/// (`NodeShell::param_commit_gate`). A node whose validation depends on state of its own that
+/// something else may change meanwhile (feed_controller: a drill cycle accepted while a switch of
+/// law is being checked against "no cycle runs") takes it around that change and then looks
+/// for a set delivered meanwhile: the two cannot interleave.
+pub type CommitGate = std::sync::Arc<std::sync::Mutex<()>>;
 
 fn event(stamp: feed_msgs::builtin_interfaces::Time, node: &str) -> raw::ParameterEvent {
     raw::ParameterEvent {
@@ -377,6 +386,16 @@ fn raw_param(name: &str, v: &Value) -> raw::Parameter {
 }
 
 impl ParamTask {
+    /// Validates `params` against the current state and commits the result, under the commit gate.
+    fn apply_and_commit(&mut self, servers: &ParamServers, params: &[raw::Parameter]) -> Result<(), Refusal> {
+        let gate = std::sync::Arc::clone(&self.commit_gate);
+        // A poisoned gate only means a holder panicked; the state it guards is the ParamSet, whole.
+        let _held = gate.lock().unwrap_or_else(|p| p.into_inner());
+        let new = self.core.apply_ros(&self.state, params)?;
+        self.commit(servers, new);
+        Ok(())
+    }
+
     /// Commits an accepted state: logs and publishes the changes, delivers the new ParamSet if the
     /// table's values changed, and follows `use_sim_time`.
     fn commit(&mut self, servers: &ParamServers, new: ParamState) {
@@ -466,11 +485,8 @@ impl ParamTask {
                         let mut results = Vec::with_capacity(req.parameter.len());
                         for p in &req.parameter {
                             let one = std::slice::from_ref(p);
-                            let result = match self.core.apply_ros(&self.state, one) {
-                                Ok(new) => {
-                                    self.commit(&servers, new);
-                                    raw::SetParametersResult { successful: true, reason: String::new() }
-                                }
+                            let result = match self.apply_and_commit(&servers, one) {
+                                Ok(()) => raw::SetParametersResult { successful: true, reason: String::new() },
                                 Err(r) => raw::SetParametersResult { successful: false, reason: self.refused(one, r) },
                             };
                             results.push(result);
@@ -482,11 +498,8 @@ impl ParamTask {
                 },
                 Some(r) = set_atomically.next() => match r {
                     Ok((id, req)) => {
-                        let result = match self.core.apply_ros(&self.state, &req.parameter) {
-                            Ok(new) => {
-                                self.commit(&servers, new);
-                                raw::SetParametersResult { successful: true, reason: String::new() }
-                            }
+                        let result = match self.apply_and_commit(&servers, &req.parameter) {
+                            Ok(()) => raw::SetParametersResult { successful: true, reason: String::new() },
                             Err(r) => raw::SetParametersResult { successful: false, reason: self.refused(&req.parameter, r) },
                         };
                         let resp = rcl::SetParametersAtomicallyResponse { result };

@@ -6,7 +6,7 @@ use crate::discovery::DiscoveryRange;
 use crate::error::{NameError, ShellError, StartError};
 use crate::logging::{forward_library_logs, install_library_logger, LogLevels, Logger};
 use crate::names::{NodeIdentity, Remap};
-use crate::params::{ParamCore, ParamServers, ParamTask, Validator};
+use crate::params::{CommitGate, ParamCore, ParamServers, ParamTask, Validator};
 use crate::scheduling;
 use feed_msgs::topics::CLOCK;
 use feed_params::scheduling::{CPU_AFFINITY, THREAD_PRIORITY};
@@ -46,6 +46,7 @@ pub struct NodeShell {
     domain_id: u16,
     discovery: DiscoveryRange,
     params: watch::Receiver<ParamSet>,
+    commit_gate: CommitGate,
     clock: NodeClock,
     logger: Logger,
     rest: Vec<String>,
@@ -158,6 +159,7 @@ impl NodeShell {
 
         let servers = Self::param_servers(&mut node, &identity, &context)?;
         let (tx, rx) = watch::channel(state.set.clone());
+        let commit_gate = CommitGate::default();
         let task = ParamTask {
             core: Arc::clone(&core),
             state,
@@ -166,6 +168,7 @@ impl NodeShell {
             logger: logger.clone(),
             node_fq_name: identity.fully_qualified_name(),
             matched: node.matched_readers(),
+            commit_gate: Arc::clone(&commit_gate),
         };
         task.announce(&servers);
         tasks.push(runtime.spawn(task.run(servers)));
@@ -178,6 +181,7 @@ impl NodeShell {
             domain_id,
             discovery,
             params: rx,
+            commit_gate,
             clock,
             logger,
             rest: args.rest,
@@ -290,6 +294,11 @@ impl NodeShell {
     /// A receiver that sees every accepted run-time change (`changed()` then `borrow_and_update()`).
     pub fn param_updates(&self) -> watch::Receiver<ParamSet> {
         self.params.clone()
+    }
+    /// The lock the parameter service holds from validating a request to delivering its set to
+    /// [`NodeShell::param_updates`] ([`CommitGate`]).
+    pub fn param_commit_gate(&self) -> CommitGate {
+        Arc::clone(&self.commit_gate)
     }
     pub fn identity(&self) -> &NodeIdentity {
         &self.identity

@@ -250,3 +250,55 @@ fn sigterm_ends_the_node_cleanly() {
     };
     assert_eq!(status.code(), Some(0));
 }
+
+static GATED: feed_params::ParamTable = feed_params::ParamTable {
+    node: "gated",
+    params: &[feed_params::ParamSpec {
+        name: "gain",
+        default: feed_params::Value::Double(1.0),
+        range: feed_params::Range::Double { min: 0.0, max: 10.0 },
+        unit: "",
+        description: "a gain",
+        runtime: true,
+    }],
+};
+
+/// The parameter service validates a request and delivers its set under the commit gate: while
+/// the node holds the gate, a set waits (not validated, not delivered, not answered), and the
+/// node's own change between its check and its delivery cannot slip in.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_set_is_validated_and_delivered_under_the_commit_gate() {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    use std::sync::{Arc, OnceLock};
+    const DOMAIN: u16 = 45;
+    // The only shell of this binary started in its own process.
+    std::env::set_var("ROS_DOMAIN_ID", DOMAIN.to_string());
+    let gate: Arc<OnceLock<feed_ros::CommitGate>> = Arc::default();
+    let (held, free) = (Arc::new(AtomicU32::new(0)), Arc::new(AtomicU32::new(0)));
+    let (g, h, f) = (Arc::clone(&gate), Arc::clone(&held), Arc::clone(&free));
+    let validate = move |_: &feed_params::ParamSet| {
+        if let Some(gate) = g.get() {
+            let counter = if gate.try_lock().is_err() { &h } else { &f };
+            counter.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(())
+    };
+    let argv = ["prog", "--ros-args", "-r", "__node:=gated"].map(String::from);
+    let shell = feed_ros::NodeShell::start(&GATED, argv, validate).unwrap();
+    gate.set(shell.param_commit_gate()).unwrap();
+    let c = ParamClient::new(DOMAIN, "/gated");
+    c.wait_for_services().await;
+
+    let node_side = shell.param_commit_gate();
+    let guard = node_side.lock().unwrap();
+    let set = c.set("gain", ParameterValue::Double(2.0));
+    tokio::pin!(set);
+    assert!(tokio::time::timeout(Duration::from_millis(500), &mut set).await.is_err(), "a set answered while the node held the gate");
+    assert_eq!(shell.params().f64("gain"), 1.0, "a set delivered while the node held the gate");
+    assert_eq!(held.load(Ordering::Relaxed) + free.load(Ordering::Relaxed), 0, "a set validated while the node held the gate");
+    drop(guard);
+    let r = set.await;
+    assert!(r.successful, "{}", r.reason);
+    assert_eq!(shell.params().f64("gain"), 2.0);
+    assert_eq!((held.load(Ordering::Relaxed), free.load(Ordering::Relaxed)), (1, 0), "validated once, under the gate");
+}

@@ -57,10 +57,11 @@ struct Counters {
 }
 
 /// The loop's side of the drill action: feedback and results to the action task, and whether a
-/// cycle runs to the parameter service.
+/// cycle runs to the parameter service, whose commit gate a goal's acceptance holds.
 pub struct DrillLink {
     pub events: mpsc::UnboundedSender<FromLoop>,
     pub cycle_running: Arc<AtomicBool>,
+    pub commit_gate: feed_ros::CommitGate,
 }
 
 /// The loop's state: the supervisor, the configuration in force and the counters.
@@ -89,6 +90,7 @@ pub struct Node {
     drill_goal: Option<ActionGoal>,
     /// Whether a drill cycle runs, for the parameter service's check (`params::validate`).
     cycle_running: Arc<AtomicBool>,
+    commit_gate: feed_ros::CommitGate,
 }
 
 impl Node {
@@ -122,6 +124,7 @@ impl Node {
             drill_events: drill.events,
             drill_goal: None,
             cycle_running: drill.cycle_running,
+            commit_gate: drill.commit_gate,
         }
     }
 
@@ -538,6 +541,16 @@ fn ticker(config: &ControllerConfig) -> tokio::time::Interval {
     i
 }
 
+/// Applies the latest accepted parameter set; a new rate restarts the tick.
+fn apply_params(node: &mut Node, updates: &mut watch::Receiver<ParamSet>, tick: &mut tokio::time::Interval) {
+    let p = updates.borrow_and_update().clone();
+    let old_period = tick_period(&node.config);
+    node.on_params(p);
+    if tick_period(&node.config) != old_period {
+        *tick = ticker(&node.config);
+    }
+}
+
 /// Runs the loop until `shutdown` resolves; returns the signal that stopped it.
 pub async fn run(
     node: &mut Node,
@@ -611,15 +624,20 @@ pub async fn run(
                     Err(e) => node.refuse_sample(&format!("cannot decode: {e}")),
                 }
             }
-            Ok(()) = updates.changed() => {
-                let p = updates.borrow_and_update().clone();
-                let old_period = tick_period(&node.config);
-                node.on_params(p);
-                if tick_period(&node.config) != old_period {
-                    tick = ticker(&node.config);
+            Ok(()) = updates.changed() => apply_params(node, &mut updates, &mut tick),
+            Some(request) = drill_requests.recv() => {
+                // A goal is judged under the parameters the service last accepted, not those this
+                // loop last applied: under the gate no set is between its check against "no cycle
+                // runs" and its delivery, and one delivered before is applied first. Otherwise a
+                // switch to MRAC accepted just before a goal would be refused by the loop after
+                // the service had answered success.
+                let gate = Arc::clone(&node.commit_gate);
+                let _held = gate.lock().unwrap_or_else(|p| p.into_inner());
+                if updates.has_changed().unwrap_or(false) {
+                    apply_params(node, &mut updates, &mut tick);
                 }
+                node.on_drill_request(request);
             }
-            Some(request) = drill_requests.recv() => node.on_drill_request(request),
             Some(m) = references.next() => match m {
                 Ok((msg, _)) => node.on_reference(msg),
                 Err(e) => node.refuse_profile_undecodable(&e.to_string()),

@@ -89,7 +89,7 @@ pub async fn run(argv: impl IntoIterator<Item = String>) -> i32 {
             Ok(link) => link,
             Err(e) => return fail(feed_msgs::topics::DRILL_CYCLE.name, &e),
         };
-    let drill = control_loop::DrillLink { events: drill_events, cycle_running };
+    let drill = control_loop::DrillLink { events: drill_events, cycle_running, commit_gate: shell.param_commit_gate() };
     let mut node = control_loop::Node::new(supervisor, params, config, shell.clock(), log.clone(), outputs, drill);
     node.apply_initial_profile();
     log.info(&format!(
