@@ -198,6 +198,12 @@ pub struct LogLevels {
 /// The top-level loggers of the libraries the shell bridges, which default to WARN.
 const LIBRARIES: [&str; 2] = ["rustdds", "ros2_client"];
 
+/// Library loggers quieter by default, unless a `--log-level` names them or an ancestor.
+/// ros2-client warns at every start that `ROS_DISTRO` is not set, which is the normal case for
+/// these nodes (no ROS installation needed); a distribution it was not built for is still an
+/// ERROR there, and shown.
+const QUIET_LIBRARY_LOGGERS: [(&str, Level); 1] = [("ros2_client.distributions", Level::Error)];
+
 impl LogLevels {
     /// `args` are the values of `--log-level`: `LEVEL` or `name:=LEVEL`.
     pub fn parse<S: AsRef<str>>(args: &[S]) -> Result<LogLevels, String> {
@@ -236,7 +242,13 @@ impl LogLevels {
         } else {
             self.default.unwrap_or(Level::Info)
         };
-        self.named_level(name).unwrap_or(fallback)
+        let quiet = || {
+            QUIET_LIBRARY_LOGGERS
+                .iter()
+                .find(|(q, _)| name.strip_prefix(q).is_some_and(|rest| rest.is_empty() || rest.starts_with('.')))
+                .map(|&(_, l)| l.max(fallback))
+        };
+        self.named_level(name).or_else(quiet).unwrap_or(fallback)
     }
 
     /// The most verbose level any `log` record can pass (`log`'s global filter, so that
@@ -415,6 +427,11 @@ mod tests {
         assert_eq!(quiet.library_max("feed_controller"), Level::Debug);
         assert_eq!(none.library_max("feed_controller"), Level::Warn);
         assert_eq!(l.library_max("feed_controller"), Level::Warn, "the node's own level does not open the libraries'");
+        // ROS_DISTRO unset is not worth a warning at every start; naming the logger opens it
+        assert_eq!(none.level("ros2_client.distributions"), Level::Error);
+        assert_eq!(none.level("ros2_client.distributions_x"), Level::Warn, "a prefix of a name is not an ancestor");
+        let open = LogLevels::parse(&["ros2_client:=info"]).unwrap();
+        assert_eq!(open.level("ros2_client.distributions"), Level::Info);
     }
 
     #[test]

@@ -227,13 +227,18 @@ fn bad_start_up_input_exits_2_with_a_reason() {
     }
 }
 
+/// SIGTERM: exit 0, and not a warning or an error on the way, from start to exit (without
+/// ROS_DISTRO, as on a machine with no ROS installation). RustDDS logged an ERROR per endpoint
+/// dropped after its participant's event loop had stopped, and ros2-client warned at every start
+/// that ROS_DISTRO was not set.
 #[test]
 fn sigterm_ends_the_node_cleanly() {
-    use std::io::{BufRead, BufReader};
+    use std::io::{BufRead, BufReader, Read};
     let mut child = Command::new(demo_exe())
         .env("ROS_DOMAIN_ID", "44")
+        .env_remove("ROS_DISTRO")
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let mut line = String::new();
@@ -248,7 +253,11 @@ fn sigterm_ends_the_node_cleanly() {
         assert!(Instant::now() < deadline, "node did not exit on SIGTERM");
         std::thread::sleep(Duration::from_millis(20));
     };
-    assert_eq!(status.code(), Some(0));
+    let mut stderr = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    let loud: Vec<&str> = stderr.lines().filter(|l| l.starts_with("[WARN]") || l.starts_with("[ERROR]")).collect();
+    assert!(loud.is_empty(), "a clean start and stop logged:\n{}", loud.join("\n"));
 }
 
 static GATED: feed_params::ParamTable = feed_params::ParamTable {
