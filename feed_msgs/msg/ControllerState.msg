@@ -69,7 +69,8 @@ uint64 cycle
 # Time spent computing this cycle's command [s].
 float64 compute_time
 
-# Time from the measurement's stamp to the command being sent [s].
+# Time from the measurement's receipt to the command being sent [s]: this node's own part of the
+# loop's latency (feed_plant_sim's stats_file has the whole round trip, sample to command).
 float64 loop_latency
 
 # Friction compensation included in the command [V] (friction_compensation.mode).
