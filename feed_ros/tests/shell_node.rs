@@ -36,11 +36,15 @@ impl Drop for Demo {
 }
 
 fn start_demo(domain: u16, args: &[&str]) -> Demo {
+    start_demo_logging_to(domain, args, Stdio::null())
+}
+
+fn start_demo_logging_to(domain: u16, args: &[&str], stderr: impl Into<Stdio>) -> Demo {
     let child = Command::new(demo_exe())
         .args(args)
         .env("ROS_DOMAIN_ID", domain.to_string())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(stderr)
         .spawn()
         .unwrap();
     Demo(child)
@@ -129,12 +133,14 @@ async fn parameters_remaps_and_namespace_over_dds() {
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("params.yaml");
     std::fs::write(&file, "/arm1/demo1:\n  ros__parameters:\n    filter: {taps: 7}\n    gain: 1.5\n").unwrap();
-    let _demo = start_demo(
+    let log = dir.join("demo1.log");
+    let demo = start_demo_logging_to(
         DOMAIN,
         &[
             "--ros-args", "-r", "__ns:=/arm1", "-r", "__node:=demo1", "-r", "feed/out:=remapped/out",
             "--params-file", file.to_str().unwrap(), "-p", "gain:=2.0",
         ],
+        std::fs::File::create(&log).unwrap(),
     );
     let c = ParamClient::new(DOMAIN, "/arm1/demo1");
     c.wait_for_services().await;
@@ -204,6 +210,15 @@ async fn parameters_remaps_and_namespace_over_dds() {
         }
     };
     assert_eq!(got, 6.0, "gain 4 (set atomically) times 1.5");
+    // The libraries said nothing of all this: a ros2-client client's requests carry no related
+    // sample identity (ros2-client warned per request), and a peer that comes and goes is normal.
+    drop(demo);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let library: Vec<&str> = text
+        .lines()
+        .filter(|l| (l.starts_with("[WARN]") || l.starts_with("[ERROR]")) && (l.contains("[rustdds") || l.contains("[ros2_client")))
+        .collect();
+    assert!(library.is_empty(), "library warnings:\n{}", library.join("\n"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
