@@ -35,11 +35,8 @@ impl Drop for Demo {
     }
 }
 
-fn start_demo(domain: u16, args: &[&str]) -> Demo {
-    start_demo_logging_to(domain, args, Stdio::null())
-}
-
-fn start_demo_logging_to(domain: u16, args: &[&str], stderr: impl Into<Stdio>) -> Demo {
+/// The demo node, its log (stderr) to `stderr`.
+fn start_demo(domain: u16, args: &[&str], stderr: impl Into<Stdio>) -> Demo {
     let child = Command::new(demo_exe())
         .args(args)
         .env("ROS_DOMAIN_ID", domain.to_string())
@@ -121,6 +118,11 @@ impl ParamClient {
     }
 }
 
+/// The WARN and ERROR lines of a node's log.
+fn loud_lines(log: &str) -> impl Iterator<Item = &str> {
+    log.lines().filter(|l| l.starts_with("[WARN]") || l.starts_with("[ERROR]"))
+}
+
 fn rejected(r: &raw::SetParametersResult, needle: &str) {
     assert!(!r.successful, "expected a refusal containing '{needle}'");
     assert!(r.reason.contains(needle), "reason '{}' lacks '{needle}'", r.reason);
@@ -134,7 +136,7 @@ async fn parameters_remaps_and_namespace_over_dds() {
     let file = dir.join("params.yaml");
     std::fs::write(&file, "/arm1/demo1:\n  ros__parameters:\n    filter: {taps: 7}\n    gain: 1.5\n").unwrap();
     let log = dir.join("demo1.log");
-    let demo = start_demo_logging_to(
+    let demo = start_demo(
         DOMAIN,
         &[
             "--ros-args", "-r", "__ns:=/arm1", "-r", "__node:=demo1", "-r", "feed/out:=remapped/out",
@@ -214,10 +216,7 @@ async fn parameters_remaps_and_namespace_over_dds() {
     // sample identity (ros2-client warned per request), and a peer that comes and goes is normal.
     drop(demo);
     let text = std::fs::read_to_string(&log).unwrap();
-    let library: Vec<&str> = text
-        .lines()
-        .filter(|l| (l.starts_with("[WARN]") || l.starts_with("[ERROR]")) && (l.contains("[rustdds") || l.contains("[ros2_client")))
-        .collect();
+    let library: Vec<&str> = loud_lines(&text).filter(|l| l.contains("[rustdds") || l.contains("[ros2_client")).collect();
     assert!(library.is_empty(), "library warnings:\n{}", library.join("\n"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -271,7 +270,7 @@ fn sigterm_ends_the_node_cleanly() {
     let mut stderr = String::new();
     child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
     assert_eq!(status.code(), Some(0), "{stderr}");
-    let loud: Vec<&str> = stderr.lines().filter(|l| l.starts_with("[WARN]") || l.starts_with("[ERROR]")).collect();
+    let loud: Vec<&str> = loud_lines(&stderr).collect();
     assert!(loud.is_empty(), "a clean start and stop logged:\n{}", loud.join("\n"));
 }
 
