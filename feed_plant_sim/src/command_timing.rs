@@ -37,6 +37,11 @@ pub struct CommandTiming {
     /// matched yet). A replay skips the controller there, as the node did.
     #[serde(default)]
     pub unanswered: Vec<usize>,
+    /// The plant's true position at the end of each recorded period [m]: what a replay's plant
+    /// must reproduce to the bit for the replay to be the run (then its tracking errors are the
+    /// run's too: no observer of the loop needed). Empty in a trace that did not record them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub positions_m: Vec<f64>,
 }
 
 impl CommandTiming {
@@ -86,11 +91,12 @@ mod tests {
             first_stamp_ns: Some(7_000_000),
             periods: vec![AppliedCommand::NONE, AppliedCommand::NONE, AppliedCommand::NONE, p(1, 0.0004), p(0, 0.0002)],
             unanswered: vec![],
+            positions_m: vec![],
         };
         let (rest, periods) = t.from_first_answer();
         assert_eq!(rest, 2);
         assert_eq!(periods, &[AppliedCommand::NONE, p(1, 0.0004), p(0, 0.0002)]);
-        let none = CommandTiming { period_s: 1e-3, first_stamp_ns: None, periods: vec![AppliedCommand::NONE; 3], unanswered: vec![] };
+        let none = CommandTiming { period_s: 1e-3, first_stamp_ns: None, periods: vec![AppliedCommand::NONE; 3], unanswered: vec![], positions_m: vec![] };
         assert_eq!(none.from_first_answer(), (3, &[][..]));
         // The controller's first sample was the second period's: its answer was lost.
         assert_eq!(t.from_stamp(8_000_000), Some((1, &t.periods[1..])));
@@ -102,7 +108,7 @@ mod tests {
 
     #[test]
     fn the_periods_no_command_answered_are_marked() {
-        let mut t = CommandTiming { period_s: 1e-3, first_stamp_ns: Some(5_000_000), periods: vec![AppliedCommand::NONE; 5], unanswered: vec![] };
+        let mut t = CommandTiming { period_s: 1e-3, first_stamp_ns: Some(5_000_000), periods: vec![AppliedCommand::NONE; 5], unanswered: vec![], positions_m: vec![] };
         // Answers to the 2nd and 5th samples; one to a stamp not of this run changes nothing.
         t.mark_unanswered(&[6_000_000, 9_000_000, 6_000_000, 123]);
         assert_eq!(t.unanswered, vec![0, 2, 3]);

@@ -102,7 +102,7 @@ pub static PARAMS: ParamTable = ParamTable {
             default: Value::String(Cow::Borrowed("")),
             range: Range::Any,
             unit: "",
-            description: "realtime: at exit, write which command each period applied and from when (its delay after the sample) as JSON to this file, for feed_sim --delay-trace; empty = none",
+            description: "realtime: at exit, write which command each period applied and from when (its delay after the sample), and the true position at its end, as JSON to this file, for feed_sim --delay-trace; empty = none",
             runtime: false,
         },
         feed_params::scheduling::CPU_AFFINITY,

@@ -230,13 +230,17 @@ fn the_delay_trace_records_held_plans_and_caught_up_periods() {
     use realtime_loop::{Drive, PERIOD_NS};
     let mut drive = Drive::new();
     drive.core.record_timing(10);
+    let mut positions_m = Vec::new();
     drive.sample(0);
     drive.answer(0, 2.0, 1.5, 100_000);
     drive.step(0);
+    positions_m.push(drive.position_m());
     drive.sample(1);
     drive.step(1); // no answer: sample 0's plan
+    positions_m.push(drive.position_m());
     drive.sample(2);
     drive.step(2); // none still: the plan holds
+    positions_m.push(drive.position_m());
     // The loop wakes 2.5 periods late for period 3: periods 3 and 4 are caught up under the held plan.
     let k = drive.wake_late(3, 2 * PERIOD_NS + PERIOD_NS / 2);
     assert_eq!(k, 5);
@@ -244,4 +248,9 @@ fn the_delay_trace_records_held_plans_and_caught_up_periods() {
     let a = |lag, delay_s, planned| AppliedCommand { lag, delay_s, planned };
     assert_eq!(trace.periods, vec![a(0, 1e-4, false), a(1, 1e-4, true), a(2, 0.0, true), a(3, 0.0, true), a(4, 0.0, true)]);
     assert_eq!(trace.first_stamp_ns, Some(0));
+    // Each period's end position, the caught-up ones too (the last is where the plant is now).
+    assert_eq!(trace.positions_m.len(), 5);
+    assert_eq!(trace.positions_m[..3], positions_m[..]);
+    assert_eq!(trace.positions_m[4], drive.position_m());
+    assert!(positions_m.windows(2).all(|w| w[0] != w[1]) && trace.positions_m[3] != trace.positions_m[4], "the axis moves: {:?}", trace.positions_m);
 }

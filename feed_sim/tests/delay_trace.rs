@@ -27,7 +27,7 @@ fn positions(sets: &[&str], trace: Option<std::path::PathBuf>) -> Vec<f64> {
 }
 
 fn periods(n: usize, lag: i32, delay_s: f64) -> CommandTiming {
-    CommandTiming { period_s: 1e-3, first_stamp_ns: None, periods: vec![AppliedCommand { lag, delay_s, planned: false }; n], unanswered: vec![] }
+    CommandTiming { period_s: 1e-3, first_stamp_ns: None, periods: vec![AppliedCommand { lag, delay_s, planned: false }; n], unanswered: vec![], positions_m: vec![] }
 }
 
 #[test]

@@ -161,6 +161,8 @@ pub struct LoopCore {
     /// Each period's applied command and its delay, when asked for (`delay_trace_file`): room
     /// for the whole run is made at the start, so recording allocates nothing.
     timing: Vec<AppliedCommand>,
+    /// And the plant's true position at each recorded period's end (the same room).
+    positions_m: Vec<f64>,
     /// The stamp of the first sample handed over (the first recorded period's).
     first_stamp_ns: Option<i64>,
     /// What the last period applied, relative to it (recorded or not).
@@ -187,19 +189,28 @@ impl LoopCore {
             plan_v: f64::NAN,
             plan_delay_s: 0.0,
             timing: Vec::new(),
+            positions_m: Vec::new(),
             first_stamp_ns: None,
             applied: AppliedCommand::NONE,
         }
     }
 
-    /// Records the first `periods` periods' applied commands ([`LoopCore::take_timing`]).
+    /// Records the first `periods` periods' applied commands and positions
+    /// ([`LoopCore::take_timing`]).
     pub fn record_timing(&mut self, periods: usize) {
         self.timing = Vec::with_capacity(periods);
+        self.positions_m = Vec::with_capacity(periods);
     }
 
     /// What was recorded, in order.
     pub fn take_timing(&mut self) -> CommandTiming {
-        CommandTiming { period_s: self.period_ns as f64 * 1e-9, first_stamp_ns: self.first_stamp_ns, periods: std::mem::take(&mut self.timing), unanswered: Vec::new() }
+        CommandTiming {
+            period_s: self.period_ns as f64 * 1e-9,
+            first_stamp_ns: self.first_stamp_ns,
+            periods: std::mem::take(&mut self.timing),
+            unanswered: Vec::new(),
+            positions_m: std::mem::take(&mut self.positions_m),
+        }
     }
 
     pub fn plant(&self) -> &Plant {
@@ -291,8 +302,8 @@ impl LoopCore {
         };
         self.record(AppliedCommand { lag, delay_s, planned });
         self.held_v = u;
-        self.stats.plant_time_s = self.plant.step_with_delay(u, delay_s).time_s;
-        self.stats.cycles += 1;
+        let after = self.plant.step_with_delay(u, delay_s);
+        self.stepped(after);
     }
 
     /// One period's applied command: remembered, and recorded while there is room (made at the
@@ -301,6 +312,15 @@ impl LoopCore {
         self.applied = applied;
         if self.timing.len() < self.timing.capacity() {
             self.timing.push(applied);
+        }
+    }
+
+    /// A period stepped: counted, and its position recorded while there is room.
+    fn stepped(&mut self, after: crate::PlantState) {
+        self.stats.plant_time_s = after.time_s;
+        self.stats.cycles += 1;
+        if self.positions_m.len() < self.positions_m.capacity() {
+            self.positions_m.push(after.position_m);
         }
     }
 
@@ -333,8 +353,8 @@ impl LoopCore {
             // The held command, one period older now, from the sample on.
             let last = self.applied;
             self.record(AppliedCommand { lag: if last.lag < 0 { last.lag } else { last.lag.saturating_add(1) }, delay_s: 0.0, planned: last.planned });
-            self.stats.plant_time_s = self.plant.step(self.held_v).time_s;
-            self.stats.cycles += 1;
+            let after = self.plant.step(self.held_v);
+            self.stepped(after);
             self.stats.missed += 1;
             caught_up += 1;
             k += 1;
