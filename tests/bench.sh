@@ -4,7 +4,7 @@
 #     (steps/s, sample->command round trip median/p99/max from the plant's stats_file), default and
 #     one-CPU setups;
 #  b) dds_realtime: real time 1 kHz for 60 s per row (missed cycles, period jitter), default and
-#     one-CPU setups and the machine's own floor;
+#     one-CPU setups (in the host network namespace and in one of their own) and the machine's floor;
 #  c) feed_sim_wall: feed_sim 20 s with friction, executable and library wall time;
 #  e) bench_drill.sh: the DrillCycle action's goal -> accepted and goal -> first motion over DDS;
 #  and the per-step benches of the crates (feed_controller, feed_plant_sim, feed_bag, feed_sim:
@@ -71,6 +71,7 @@ row "a) lockstep, default, rclpy echo: median / p99 µs" "$(kv dds_lockstep defa
 row "b) real time ${realtime_s} s, one CPU: missed cycles" "$(kv dds_realtime missed) of $(kv dds_realtime cycles)" "0"
 row "b) real time, one CPU: period jitter p99 µs" "$(kv dds_realtime jitter_p99_us)" "<= 100"
 row "b) real time, one CPU: round trip p50 / p99 µs" "$(kv dds_realtime latency_p50_us) / $(kv dds_realtime latency_p99_us)" ""
+row "b) real time, one CPU, own network namespace: missed / round trip p50 / p99 µs" "$(kv dds_realtime own_network_missed) / $(kv dds_realtime own_network_latency_p50_us) / $(kv dds_realtime own_network_latency_p99_us)" ""
 row "b) real time, machine floor: missed / jitter p99 µs" "$(kv dds_realtime floor_missed) / $(kv dds_realtime floor_jitter_p99_us)" ""
 row "b) real time, default: missed / jitter p99 µs" "$(kv dds_realtime default_missed) / $(kv dds_realtime default_jitter_p99_us)" ""
 row "c) feed_sim 20 s PP, executable median ms" "$(kv feed_sim_wall pole_placement_exe_ms)" ""

@@ -6,6 +6,8 @@
 //! - default: no pinning, normal scheduling, the plant sleeps to each deadline (spin_s 0);
 //! - one CPU: both nodes on CPU 1 under SCHED_FIFO 50 (`cpu_affinity`, `thread_priority`), the plant
 //!   spinning the last 0.1 ms before each deadline, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST;
+//! - one CPU, own network: the same in a network namespace with loopback only
+//!   (`feed_system_tests::network`; root and iproute2, else the row says it could not be made);
 //! - machine floor: the plant's own deadline loop (`feed_ros::scheduling::sleep_until`, same CPU,
 //!   loop-thread priority 51 and spin) with no DDS and no work, in a child process: the cycles this machine loses
 //!   by itself, counted as the plant counts them (a wake-up more than 0.9 period late cannot be
@@ -13,7 +15,7 @@
 //!   host deschedules for milliseconds, no program reaches 0 missed; the floor says how far.
 //!
 //! `cargo bench -p feed_system_tests --bench dds_realtime [-- SECONDS]` (default 60 s per row).
-//! Domains 217, 219.
+//! Domains 217, 219, 221.
 
 use feed_ros::scheduling::{self, monotonic_ns, sleep_until};
 use feed_system_tests::process::NodeProcess;
@@ -31,6 +33,7 @@ struct Setup {
     /// `-p` overrides of both nodes.
     both: &'static [(&'static str, &'static str)],
     spin_s: &'static str,
+    own_network: bool,
 }
 
 const ONE_CPU: Setup = Setup {
@@ -38,8 +41,13 @@ const ONE_CPU: Setup = Setup {
     env: &[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")],
     both: &[("cpu_affinity", "1"), ("thread_priority", "50")],
     spin_s: "0.0001",
+    own_network: false,
 };
-const SETUPS: [Setup; 2] = [Setup { name: "default", env: &[], both: &[], spin_s: "0" }, ONE_CPU];
+const SETUPS: [Setup; 3] = [
+    Setup { name: "default", env: &[], both: &[], spin_s: "0", own_network: false },
+    ONE_CPU,
+    Setup { name: "one CPU, own network", own_network: true, ..ONE_CPU },
+];
 
 /// cycles, missed, jitter p50/p99/max [s], latency p50/p99/max [s] (none for the floor).
 struct Row {
@@ -50,14 +58,21 @@ struct Row {
 }
 
 fn run_loop(domain: u16, dir: &std::path::Path, seconds: f64, setup: &Setup) -> Row {
-    let label = setup.name.replace(' ', "_");
+    let label = setup.name.replace([' ', ','], "_");
+    let network = setup.own_network.then(|| {
+        feed_system_tests::network::PrivateNetwork::create(&format!("feed_bench_{domain}_{}", std::process::id())).unwrap_or_else(|e| panic!("{}: {e}", setup.name))
+    });
     let stats_path = dir.join(format!("{label}_stats.json"));
     let (d, s) = (seconds.to_string(), stats_path.display().to_string());
     let start = |exe: &str, extra: &[(&str, &str)]| {
         let mut overrides: Vec<(&str, &str)> = setup.both.to_vec();
         overrides.extend_from_slice(extra);
         let path = feed_system_tests::bins::require(exe);
-        NodeProcess::start_with_env(&path, &format!("{label}_{exe}"), domain, &rig::ros_args(&overrides), dir, setup.env)
+        let (name, args) = (format!("{label}_{exe}"), rig::ros_args(&overrides));
+        match &network {
+            Some(n) => NodeProcess::start_in(n, &path, &name, domain, &args, dir, setup.env),
+            None => NodeProcess::start_with_env(&path, &name, domain, &args, dir, setup.env),
+        }
     };
     let mut controller = start("feed_controller", rig::PAPER_SINE_PARAMS);
     let mut plant = start(
@@ -132,17 +147,17 @@ fn main() {
     rows.push(("machine floor", run_floor(&dir, seconds)));
 
     let us = |x: f64| format!("{:.1}", x * 1e6);
-    println!("\n| setup         | cycles | missed | jitter p50 µs | jitter p99 µs | jitter max µs | latency p50 µs | latency p99 µs | latency max µs |");
-    println!("|---------------|--------|--------|---------------|---------------|---------------|----------------|----------------|----------------|");
+    println!("\n| setup                | cycles | missed | jitter p50 µs | jitter p99 µs | jitter max µs | latency p50 µs | latency p99 µs | latency max µs |");
+    println!("|----------------------|--------|--------|---------------|---------------|---------------|----------------|----------------|----------------|");
     for (name, r) in &rows {
         let lat = r.latency.map_or(["-".to_string(), "-".to_string(), "-".to_string()], |l| l.map(us));
         println!(
-            "| {name:<13} | {:>6} | {:>6} | {:>13} | {:>13} | {:>13} | {:>14} | {:>14} | {:>14} |",
+            "| {name:<20} | {:>6} | {:>6} | {:>13} | {:>13} | {:>13} | {:>14} | {:>14} | {:>14} |",
             r.cycles, r.missed, us(r.jitter[0]), us(r.jitter[1]), us(r.jitter[2]), lat[0], lat[1], lat[2]
         );
     }
     let verdict = |ok: bool| if ok { "meets" } else { "MISSES" };
-    let (one, floor) = (&rows[1].1, &rows[2].1);
+    let (one, floor) = (&rows[1].1, &rows[3].1);
     println!(
         "\ntargets (one CPU): missed {} = 0 {} (the machine alone lost {} in the same time); jitter p99 {} µs ≤ 100 µs {}",
         one.missed,
@@ -156,6 +171,7 @@ fn main() {
         let key = match *name {
             "default" => "default_",
             "one CPU" => "",
+            "one CPU, own network" => "own_network_",
             _ => "floor_",
         };
         summary += &format!(

@@ -10,9 +10,11 @@
 //! - [`peer`]: the test's own ROS 2 node (ros2-client): typed subscriptions that record every
 //!   message, publishers, matched-count waits, and a client of the six parameter services.
 //! - [`stats`]: the plant's `stats_file` JSON.
+//! - [`network`]: a private network namespace (loopback only) for the real-time runs.
 //! - [`readme`]: the README's generated sections (parameter tables, topics table).
 
 pub mod bins;
+pub mod network;
 pub mod peer;
 pub mod process;
 pub mod readme;

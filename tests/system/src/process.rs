@@ -21,10 +21,26 @@ impl NodeProcess {
 
     /// [`NodeProcess::start`] with extra environment variables.
     pub fn start_with_env(exe: &Path, label: &str, domain: u16, args: &[String], dir: &Path, env: &[(&str, &str)]) -> NodeProcess {
+        Self::spawn(Command::new(exe), exe, label, domain, args, dir, env)
+    }
+
+    /// [`NodeProcess::start_with_env`] inside `network` (the node sees its loopback only).
+    pub fn start_in(
+        network: &crate::network::PrivateNetwork,
+        exe: &Path,
+        label: &str,
+        domain: u16,
+        args: &[String],
+        dir: &Path,
+        env: &[(&str, &str)],
+    ) -> NodeProcess {
+        Self::spawn(network.command(exe), exe, label, domain, args, dir, env)
+    }
+
+    fn spawn(mut cmd: Command, exe: &Path, label: &str, domain: u16, args: &[String], dir: &Path, env: &[(&str, &str)]) -> NodeProcess {
         let log = dir.join(format!("{label}.log"));
         let out = File::create(&log).unwrap_or_else(|e| panic!("cannot create {}: {e}", log.display()));
         let err = out.try_clone().expect("dup log file");
-        let mut cmd = Command::new(exe);
         cmd.args(args).env("ROS_DOMAIN_ID", domain.to_string()).stdin(Stdio::null()).stdout(out).stderr(err);
         for (k, v) in env {
             cmd.env(k, v);
