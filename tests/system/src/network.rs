@@ -7,8 +7,11 @@
 //! in 22,000 instead of 40–120. A second interface with the host's address (a veth) in the private
 //! namespace left it at 0.23 ms. Not the cause either: the namespace's sysctls (the same), packet
 //! taps (none), conntrack (no entries), the host's traffic (none on eth0 meanwhile), the loop's
-//! own datagrams (the same destinations, 127.0.0.1). The cause is not found; a real-time axis
-//! would in any case have its own network, as this gives it.
+//! own datagrams (the same destinations, 127.0.0.1), the kernel's DAMON thread (it ran on the
+//! other CPU in a host run with the long tail), the controller's profile (the same functions in
+//! the same shares). ksoftirqd/1 at SCHED_FIFO 60 cut the host's missed periods (90 → 10 in 30 s)
+//! but not its tail. The cause is not found; a real-time axis would in any case have its own
+//! network, as this gives it.
 
 use std::process::Command;
 
