@@ -1,4 +1,4 @@
-//! The node's fail-safes: 0 V on SIGTERM/SIGINT (then exit 0), 0 V with measurement_timed_out
+//! The node's fail-safes: on SIGTERM/SIGINT the next sample answered with 0 V (then exit 0), 0 V with measurement_timed_out
 //! when samples stop, and malformed samples refused without a command.
 
 mod node_support;
@@ -14,8 +14,24 @@ async fn drive(peer: &Peer, plant: &mut feed_plant_sim::Plant, n: u64) -> f64 {
 
 const STEP_ARGS: [&str; 4] = ["-p", "reference.waveform:=step", "-p", "reference.amplitude:=0.01"];
 
+/// After `sig`, the plant's next samples (1 ms apart from stamp `k0`, as a lockstep plant
+/// sends them): the law answers those the loop still ran on, then one is answered with 0 V and
+/// 0 V planned, the node's last command. Returns that sample's index.
+async fn stop_with(controller: &ControllerProcess, peer: &Peer, plant: &mut feed_plant_sim::Plant, k0: u64, sig: libc::c_int) -> u64 {
+    peer.drain();
+    controller.signal(sig);
+    for k in k0..k0 + 2_000 {
+        let cmd = peer.exchange(stamp(k, 1_000_000), plant.measured_position_m()).await;
+        if cmd.voltage == 0.0 && cmd.planned_voltage == [0.0] {
+            return k;
+        }
+        plant.step(cmd.voltage);
+    }
+    panic!("no 0 V answer within 2,000 samples of the signal\n{}", controller.log_text());
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn sigterm_sends_zero_volts_then_exits_zero() {
+async fn sigterm_answers_the_next_sample_with_zero_volts_then_exits_zero() {
     const DOMAIN: u16 = 74;
     let mut controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
     let peer = Peer::new(DOMAIN);
@@ -23,17 +39,32 @@ async fn sigterm_sends_zero_volts_then_exits_zero() {
     let mut plant = paper_plant();
     let peak = drive(&peer, &mut plant, 20).await;
     assert!(peak > 0.5, "the step must drive the axis ({peak} V)");
-    peer.drain();
-    controller.signal(libc::SIGTERM);
-    let cmd = peer.command_where("0 V", |c| c.voltage == 0.0).await;
-    assert!(cmd.header.stamp.sec > 1_000_000_000, "stamped now (system clock): {:?}", cmd.header.stamp);
+    let k = stop_with(&controller, &peer, &mut plant, 20, libc::SIGTERM).await;
     let status = controller.wait_exit(Duration::from_secs(10)).await;
     assert_eq!(status.code(), Some(0), "{}", controller.log_text());
+    // A sample's stamp: the drive admits it (one stamped with the node's clock it refuses).
+    let said = format!("answered the sample of 0.{:09} s with 0 V", k * 1_000_000);
+    assert!(controller.log_text().contains(&said), "{said}:\n{}", controller.log_text());
+    assert!(peer.command_where_now(|c| c.header.stamp != stamp(k, 1_000_000)).is_none(), "a command after the last one");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn sigint_sends_zero_volts_then_exits_zero() {
+async fn sigint_answers_the_next_sample_with_zero_volts_then_exits_zero() {
     const DOMAIN: u16 = 75;
+    let mut controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
+    let peer = Peer::new(DOMAIN);
+    peer.wait_for_controller().await;
+    let mut plant = paper_plant();
+    drive(&peer, &mut plant, 5).await;
+    stop_with(&controller, &peer, &mut plant, 5, libc::SIGINT).await;
+    assert_eq!(controller.wait_exit(Duration::from_secs(10)).await.code(), Some(0));
+}
+
+/// No sample after the signal (the plant is gone): nothing to answer, no command stamped with
+/// anything else; the node says so and exits 0 at once.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigint_without_a_sample_to_answer_sends_nothing_and_exits_zero() {
+    const DOMAIN: u16 = 79;
     let mut controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
     let peer = Peer::new(DOMAIN);
     peer.wait_for_controller().await;
@@ -41,8 +72,10 @@ async fn sigint_sends_zero_volts_then_exits_zero() {
     drive(&peer, &mut plant, 5).await;
     peer.drain();
     controller.signal(libc::SIGINT);
-    peer.command_where("0 V", |c| c.voltage == 0.0).await;
     assert_eq!(controller.wait_exit(Duration::from_secs(10)).await.code(), Some(0));
+    let log = controller.log_text();
+    assert!(log.contains("no sample came to answer with 0 V"), "{log}");
+    assert!(peer.command_where_now(|_| true).is_none(), "a command after the signal, with no sample to answer");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -507,11 +507,42 @@ impl Node {
         }
     }
 
-    /// The last command: 0 V, stamped now.
-    pub fn on_shutdown(&mut self) {
-        let stamp = self.clock.now();
-        self.out.publish_command(command(stamp, 0.0));
+    /// The last command, 0 V (and 0 V planned), answering `msg` when it is a valid sample newer
+    /// than the last one answered. A command answers a measurement: a drive refuses any other
+    /// stamp, as feed_plant_sim does (a 0 V stamped with the node's clock was refused, and logged
+    /// as such, at every shutdown).
+    fn stop_on(&mut self, msg: &JointState) -> bool {
+        let newer = self.last.as_ref().is_none_or(|last| msg.header.stamp.to_nanos() > last.stamp.to_nanos());
+        if !newer || messages::joint_position(msg).is_err() {
+            return false;
+        }
+        self.out.publish_command(DriveCommand { planned_voltage: vec![0.0], ..command(msg.header.stamp, 0.0) });
+        true
     }
+}
+
+/// How long the last command waits for a sample to answer [periods]: the next one is due within one.
+const STOP_WAIT_PERIODS: f64 = 3.0;
+
+/// After the loop: the last command, 0 V, answering the newest sample queued or the next to come
+/// within [`STOP_WAIT_PERIODS`] periods. Returns the stamp answered; None when no sample came (the
+/// plant or drive is gone or silent: its command timeout holds it at 0 V).
+pub async fn stop_the_drive(node: &mut Node, inputs: &Inputs) -> Option<Time> {
+    let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(node.config.period_s * STOP_WAIT_PERIODS);
+    let joints = inputs.samples.async_stream();
+    tokio::pin!(joints);
+    while let Ok(Some(m)) = tokio::time::timeout_at(deadline, joints.next()).await {
+        let Ok((mut msg, _)) = m else { continue };
+        while let Ok(Some((newer, _))) = inputs.samples.take() {
+            if supersedes(&newer, &msg) {
+                msg = newer;
+            }
+        }
+        if node.stop_on(&msg) {
+            return Some(msg.header.stamp);
+        }
+    }
+    None
 }
 
 /// Whether queued sample `newer` replaces `kept` as the one to answer: a later stamp (a

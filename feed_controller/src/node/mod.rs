@@ -43,7 +43,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-/// How long the node lingers after its last 0 V command so the DDS writer can deliver it (and
+/// How long the node lingers after its last command (0 V) so the DDS writer can deliver it (and
 /// answer a NACK) before the participant goes away.
 const SHUTDOWN_LINGER: Duration = Duration::from_millis(150);
 
@@ -102,8 +102,18 @@ pub async fn run(argv: impl IntoIterator<Item = String>) -> i32 {
     ));
 
     let signal = control_loop::run(&mut node, &inputs, &mut drill_requests, shell.param_updates(), shutdown).await;
-    node.on_shutdown();
-    log.info(&format!("{signal:?}: sent 0 V, shutting down after {} cycles", node.cycles()));
+    match control_loop::stop_the_drive(&mut node, &inputs).await {
+        Some(stamp) => log.info(&format!(
+            "{signal:?}: answered the sample of {}.{:09} s with 0 V, shutting down after {} cycles",
+            stamp.sec,
+            stamp.nanosec,
+            node.cycles()
+        )),
+        None => log.info(&format!(
+            "{signal:?}: no sample came to answer with 0 V (the drive's command timeout stops the axis), shutting down after {} cycles",
+            node.cycles()
+        )),
+    }
     tokio::time::sleep(SHUTDOWN_LINGER).await;
     drop(node);
     drop(inputs);

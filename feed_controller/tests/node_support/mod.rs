@@ -227,6 +227,11 @@ impl Peer {
         tokio::time::timeout(PATIENCE, f).await.unwrap_or_else(|_| panic!("no command with {what}"))
     }
 
+    /// A command received so far satisfying `pred`, without waiting.
+    pub fn command_where_now(&self, pred: impl Fn(&DriveCommand) -> bool) -> Option<DriveCommand> {
+        std::iter::from_fn(|| self.command.take().ok().flatten()).map(|(c, _)| c).find(|c| pred(c))
+    }
+
     /// Drops every command and state received so far.
     pub fn drain(&self) {
         while let Ok(Some(_)) = self.command.take() {}
