@@ -157,15 +157,17 @@ fn main() {
         );
     }
     let verdict = |ok: bool| if ok { "meets" } else { "MISSES" };
-    let (one, floor) = (&rows[1].1, &rows[3].1);
-    println!(
-        "\ntargets (one CPU): missed {} = 0 {} (the machine alone lost {} in the same time); jitter p99 {} µs ≤ 100 µs {}",
-        one.missed,
-        verdict(one.missed == 0),
-        floor.missed,
-        us(one.jitter[1]),
-        verdict(one.jitter[1] <= 100e-6)
-    );
+    let floor = &rows[3].1;
+    for (name, one) in [&rows[1], &rows[2]] {
+        println!(
+            "targets ({name}): missed {} = 0 {} (the machine alone lost {} in the same time); jitter p99 {} µs ≤ 100 µs {}",
+            one.missed,
+            verdict(one.missed == 0),
+            floor.missed,
+            us(one.jitter[1]),
+            verdict(one.jitter[1] <= 100e-6)
+        );
+    }
     let mut summary = format!("BENCH dds_realtime seconds={seconds}");
     for (name, r) in &rows {
         let key = match *name {
