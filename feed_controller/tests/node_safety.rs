@@ -1,5 +1,5 @@
-//! The node's fail-safes: on SIGTERM/SIGINT the next sample answered with 0 V (then exit 0), 0 V with measurement_timed_out
-//! when samples stop, and malformed samples refused without a command.
+//! The node's fail-safes: on SIGTERM/SIGINT the next sample answered with 0 V (then exit 0), 0 V
+//! with measurement_timed_out when samples stop, and malformed samples refused without a command.
 
 mod node_support;
 
@@ -13,6 +13,17 @@ async fn drive(peer: &Peer, plant: &mut feed_plant_sim::Plant, n: u64) -> f64 {
 }
 
 const STEP_ARGS: [&str; 4] = ["-p", "reference.waveform:=step", "-p", "reference.amplitude:=0.01"];
+
+/// A controller on `domain` (`args`), its peer, and a plant it has driven `n` lockstep cycles
+/// towards the step; the peak |command| of those.
+async fn started(domain: u16, args: &[&str], n: u64) -> (ControllerProcess, Peer, feed_plant_sim::Plant, f64) {
+    let controller = ControllerProcess::start(domain, args);
+    let peer = Peer::new(domain);
+    peer.wait_for_controller().await;
+    let mut plant = paper_plant();
+    let peak = drive(&peer, &mut plant, n).await;
+    (controller, peer, plant, peak)
+}
 
 /// After `sig`, the plant's next samples (1 ms apart from stamp `k0`, as a lockstep plant
 /// sends them): the law answers those the loop still ran on, then one is answered with 0 V and
@@ -32,12 +43,7 @@ async fn stop_with(controller: &ControllerProcess, peer: &Peer, plant: &mut feed
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_answers_the_next_sample_with_zero_volts_then_exits_zero() {
-    const DOMAIN: u16 = 74;
-    let mut controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
-    let peer = Peer::new(DOMAIN);
-    peer.wait_for_controller().await;
-    let mut plant = paper_plant();
-    let peak = drive(&peer, &mut plant, 20).await;
+    let (mut controller, peer, mut plant, peak) = started(74, &STEP_ARGS, 20).await;
     assert!(peak > 0.5, "the step must drive the axis ({peak} V)");
     let k = stop_with(&controller, &peer, &mut plant, 20, libc::SIGTERM).await;
     let status = controller.wait_exit(Duration::from_secs(10)).await;
@@ -50,12 +56,7 @@ async fn sigterm_answers_the_next_sample_with_zero_volts_then_exits_zero() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigint_answers_the_next_sample_with_zero_volts_then_exits_zero() {
-    const DOMAIN: u16 = 75;
-    let mut controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
-    let peer = Peer::new(DOMAIN);
-    peer.wait_for_controller().await;
-    let mut plant = paper_plant();
-    drive(&peer, &mut plant, 5).await;
+    let (mut controller, peer, mut plant, _) = started(75, &STEP_ARGS, 5).await;
     stop_with(&controller, &peer, &mut plant, 5, libc::SIGINT).await;
     assert_eq!(controller.wait_exit(Duration::from_secs(10)).await.code(), Some(0));
 }
@@ -64,12 +65,7 @@ async fn sigint_answers_the_next_sample_with_zero_volts_then_exits_zero() {
 /// anything else; the node says so and exits 0 at once.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigint_without_a_sample_to_answer_sends_nothing_and_exits_zero() {
-    const DOMAIN: u16 = 79;
-    let mut controller = ControllerProcess::start(DOMAIN, &STEP_ARGS);
-    let peer = Peer::new(DOMAIN);
-    peer.wait_for_controller().await;
-    let mut plant = paper_plant();
-    drive(&peer, &mut plant, 5).await;
+    let (mut controller, peer, _, _) = started(79, &STEP_ARGS, 5).await;
     peer.drain();
     controller.signal(libc::SIGINT);
     assert_eq!(controller.wait_exit(Duration::from_secs(10)).await.code(), Some(0));
@@ -80,14 +76,9 @@ async fn sigint_without_a_sample_to_answer_sends_nothing_and_exits_zero() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn zero_volts_and_timed_out_when_samples_stop_then_recovery() {
-    const DOMAIN: u16 = 76;
     let mut args = STEP_ARGS.to_vec();
     args.extend(["-p", "measurement_timeout_s:=0.2"]);
-    let controller = ControllerProcess::start(DOMAIN, &args);
-    let peer = Peer::new(DOMAIN);
-    peer.wait_for_controller().await;
-    let mut plant = paper_plant();
-    let peak = drive(&peer, &mut plant, 30).await;
+    let (controller, peer, plant, peak) = started(76, &args, 30).await;
     let stopped = Instant::now();
     assert!(peak > 0.5, "the step must drive the axis ({peak} V)");
     let state = peer.state_where("measurement_timed_out", |s| s.measurement_timed_out).await;
