@@ -1,5 +1,6 @@
 //! The command timeout: when the controller goes silent for longer than command_timeout_s the node
-//! applies 0 V (the axis stops: friction holds it), warns once, and says when commands resume.
+//! applies 0 V (the axis stops: friction holds it), warns once, and says when commands resume;
+//! after a stop command (0 V, 0 V planned) the same timeout is said at INFO, not warned.
 //! The test's controller holds a constant drive that would keep the axis moving if the node kept
 //! applying the last command.
 #![cfg(feature = "node")]
@@ -75,6 +76,16 @@ async fn silence_applies_zero_volts_and_resumption_is_logged() {
     }
     assert!(moved, "the axis did not move after commands resumed");
     plant.wait_log("resumed after", Duration::from_secs(10)).await;
+
+    // Phase 4: a stop (0 V, 0 V planned: feed_controller's last command), then silence: the
+    // timeout applies 0 V as before, said at INFO (the silence is expected), not warned.
+    let js = next(&mut samples, "the stop's sample").await;
+    peer.send_planned(js.header.stamp, 0.0, &[0.0]);
+    plant.wait_log("after the commander's stop", Duration::from_secs(10)).await;
+    let text = plant.stderr_text();
+    let line = text.lines().find(|l| l.contains("after the commander's stop")).unwrap();
+    assert!(line.starts_with("[INFO]"), "{line}");
+    assert_eq!(text.lines().filter(|l| l.starts_with("[WARN]") && l.contains("applying 0 V")).count(), 1, "{text}");
 
     plant.signal(libc::SIGINT);
     let status = plant.wait_exit(Duration::from_secs(10)).await;

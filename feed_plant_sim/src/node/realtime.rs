@@ -93,7 +93,9 @@ enum Event {
 /// What one cycle of [`LoopCore`] has to say (plain data: the cycle allocates nothing).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LoopEvent {
-    TimedOut { silent_s: f64 },
+    /// No command for longer than the timeout: 0 V from now. `after_stop`: the last command was
+    /// a stop (0 V and 0 V planned, as feed_controller's last one), so the silence is expected.
+    TimedOut { silent_s: f64, after_stop: bool },
     Resumed { silent_s: f64 },
     /// Woke `late_s` after the deadline: `caught_up` periods stepped, `skipped` periods skipped;
     /// the `count`-th such stall.
@@ -151,6 +153,8 @@ pub struct LoopCore {
     last_command_ns: i64,
     /// Commands arrive and have not timed out.
     flowing: bool,
+    /// The last new command was a stop: 0 V, and 0 V planned.
+    stopped: bool,
     timed_out: bool,
     /// The command applied in the last cycle (held through a catch-up).
     held_v: f64,
@@ -184,6 +188,7 @@ impl LoopCore {
             last_seq: 0,
             last_command_ns: now_ns,
             flowing: false,
+            stopped: false,
             timed_out: false,
             held_v: 0.0,
             plan_v: f64::NAN,
@@ -247,6 +252,7 @@ impl LoopCore {
                 }
                 self.last_command_ns = c.received_ns;
                 self.flowing = true;
+                self.stopped = c.voltage_v == 0.0 && c.planned_v == 0.0;
             }
             // Not answered in time: the previous command holds for this period.
             if self.flowing && c.stamp_ns != self.last_stamp_ns {
@@ -259,7 +265,7 @@ impl LoopCore {
             self.timed_out = true;
             self.flowing = false;
             self.stats.timeouts += 1;
-            events(LoopEvent::TimedOut { silent_s: silent_ns as f64 * 1e-9 });
+            events(LoopEvent::TimedOut { silent_s: silent_ns as f64 * 1e-9, after_stop: self.stopped });
         }
         let (u, delay_s, lag, planned) = match command {
             // A new command acts from its arrival, the previous one holding until then: the answer
@@ -683,7 +689,12 @@ pub async fn run(
                 Err(_) => return Err("the loop thread ended without a result (panicked?)".into()),
             },
             Some(ev) = events.recv() => match ev {
-                Event::Loop(LoopEvent::TimedOut { silent_s }) => log.warn(&format!(
+                // After a stop (a controller that left, as it does at shutdown) the silence is
+                // expected: said, not warned.
+                Event::Loop(LoopEvent::TimedOut { silent_s, after_stop: true }) => log.info(&format!(
+                    "no command on {} for {silent_s:.3} s after the commander's stop (0 V, 0 V planned): applying 0 V",
+                    COMMAND.name)),
+                Event::Loop(LoopEvent::TimedOut { silent_s, after_stop: false }) => log.warn(&format!(
                     "no command on {} for {silent_s:.3} s (> command_timeout_s = {} s): applying 0 V",
                     COMMAND.name, shell.params().f64("command_timeout_s"))),
                 Event::Loop(LoopEvent::Resumed { silent_s }) => log.info(&format!("commands on {} resumed after {silent_s:.3} s", COMMAND.name)),

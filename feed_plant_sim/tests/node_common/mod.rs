@@ -141,7 +141,13 @@ impl Peer {
     }
 
     pub fn send(&self, stamp: Time, voltage: f64) {
-        self.command.publish(DriveCommand { header: Header { stamp, frame_id: String::new() }, voltage, ..Default::default() }).unwrap();
+        self.send_planned(stamp, voltage, &[]);
+    }
+
+    /// A command with its plan for the next period (`planned`: none or one value).
+    pub fn send_planned(&self, stamp: Time, voltage: f64, planned: &[f64]) {
+        let header = Header { stamp, frame_id: String::new() };
+        self.command.publish(DriveCommand { header, voltage, planned_voltage: planned.to_vec() }).unwrap();
     }
 }
 
