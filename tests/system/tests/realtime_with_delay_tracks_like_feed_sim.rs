@@ -213,8 +213,7 @@ fn run(label: &str, controller_params: Option<PathBuf>, span: Span, network: Opt
     let (first_answered, _) = trace.from_first_answer();
     let period_ns = (trace.period_s * 1e9).round() as i64;
     let first_stamp_ns = trace.first_stamp_ns.unwrap_or_else(|| panic!("{label}: the delay trace has no first stamp"));
-    let mut tried = Vec::new();
-    let mut found = None;
+    let (mut tried, mut found, mut first_tried) = (Vec::new(), None, None);
     for first in (first_answered.saturating_sub(MOST_LOST_FIRST_ANSWERS)..=first_answered).rev() {
         let mut candidate = trace.clone();
         candidate.unanswered.retain(|&k| k < first || k >= first_answered);
@@ -222,26 +221,26 @@ fn run(label: &str, controller_params: Option<PathBuf>, span: Span, network: Opt
         let replayed = sim_rms(controller_params.as_ref(), span, 0.0, Some(&replay));
         match first_position_mismatch(&candidate.positions_m[first.min(candidate.positions_m.len())..], &replayed.positions_m) {
             None => {
-                found = Some((candidate, replay, replayed));
+                found = Some((first, (candidate, replay, replayed)));
                 break;
             }
-            Some(m) => tried.push(format!("from period {first}: {m}")),
+            Some(m) => {
+                tried.push(format!("from period {first}: {m}"));
+                // From the first answer (the trace as recorded): what is said when no start is the
+                // run (or a stall's skipped periods slipped the timeline).
+                first_tried.get_or_insert((candidate, replay, replayed));
+            }
         }
     }
-    let first_sample = found.as_ref().map(|(_, r, _)| ((r.from_ns - first_stamp_ns) / period_ns) as usize);
-    let (replay, replayed, replay_mismatch) = match found {
-        Some((candidate, replay, replayed)) => {
-            trace = candidate;
-            (replay, replayed, None)
-        }
-        // Not the run (or a stall's skipped periods slipped the timeline): the replay from the
-        // first answer, said so.
-        None => {
-            let replay = replay_of(&trace, "delay_trace_from_first_answer.json", first_stamp_ns + first_answered as i64 * period_ns);
-            let replayed = sim_rms(controller_params.as_ref(), span, 0.0, Some(&replay));
-            (replay, replayed, Some(format!("no start reproduces the plant's positions: {}", tried.join("; "))))
-        }
+    let (first_sample, replay_mismatch, (candidate, replay, replayed)) = match found {
+        Some((first, start)) => (Some(first), None, start),
+        None => (
+            None,
+            Some(format!("no start reproduces the plant's positions: {}", tried.join("; "))),
+            first_tried.expect("at least the first answer is tried"),
+        ),
     };
+    trace = candidate;
     // The same periods, late answers, plans and unanswered samples, every answer's delay the
     // median: what is left between this and the run is the latency's spread (said, not judged).
     for p in trace.periods.iter_mut().filter(|p| p.lag >= 0 && p.delay_s > 0.0) {
