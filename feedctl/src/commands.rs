@@ -145,18 +145,7 @@ impl ParamTarget {
         let what = format!("node {} to answer {service} (is it running, on this ROS_DOMAIN_ID?)", self.node);
         let timeout = || Error::Timeout { what: what.clone(), timeout: s.timeout };
         let deadline = Instant::now() + s.timeout;
-        // wait_for_service wakes on graph events only; re-check in slices so a dropped event
-        // cannot stall it.
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            if left.is_zero() {
-                return Err(timeout());
-            }
-            let slice = left.min(Duration::from_millis(100));
-            if tokio::time::timeout(slice, c.wait_for_service(&s.node)).await.is_ok() {
-                break;
-            }
-        }
+        tokio::time::timeout(s.timeout, c.wait_for_service(&s.node)).await.map_err(|_| timeout())?;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
