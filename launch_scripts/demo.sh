@@ -15,7 +15,8 @@
 # 2. on ROS_DOMAIN_ID = N (default 42; also FEED_DEMO_DOMAIN_ID=N) starts feed_recorder (bag
 #    bags/demo_<timestamp>; first, so the bag holds the run from its first sample), then
 #    feed_plant_sim (realtime, 1 kHz, paper.yaml: the identified plant with friction) and
-#    feed_controller (pole placement);
+#    feed_controller (pole placement); as root, the plant, controller and recorder run under
+#    SCHED_FIFO 60, 50 and 40 (the plant busy-waits 0.1 ms before each deadline);
 # 3. waits until the controller answers on its parameter service and publishes its state, sends the
 #    paper's reference (2 Hz sine, 50 mm amplitude), runs pole placement for 10 s, switches to MRAC
 #    through the parameter service (`feedctl param set /feed_controller controller mrac`), runs
@@ -64,13 +65,16 @@ if $drill; then
     demo=drill
     controller_params+=(--params-file "$here/params/precision.yaml" --params-file "$here/params/drill.yaml")
     plant_params+=(--params-file "$here/params/drill.yaml")
-    # At 20 µm the cut is judged on the loop's timing: a plant period missed while a build runs
-    # beside it is a 1 ms hold of the command in the material. As root (a cell PC's real-time
-    # setup), both nodes run SCHED_FIFO; elsewhere the nodes warn and run on.
-    if [ "$(id -u)" -eq 0 ]; then
-        controller_params+=(-p thread_priority:=50)
-        plant_params+=(-p thread_priority:=60 -p spin_s:=0.0001)
-    fi
+fi
+# As root (a cell PC's real-time setup) the loop runs SCHED_FIFO, the recorder below it so that the
+# bag stays whole; elsewhere the nodes warn and run on. Under the normal scheduler of a 2-core
+# machine the plant missed 5.4 % of its periods, MRAC (answers several periods late) hit ±10 V,
+# and in a drill cut at 20 µm a missed period is a 1 ms hold of the command in the material.
+recorder_params=()
+if [ "$(id -u)" -eq 0 ]; then
+    controller_params+=(-p thread_priority:=50)
+    plant_params+=(-p thread_priority:=60 -p spin_s:=0.0001)
+    recorder_params+=(-p thread_priority:=40)
 fi
 # cargo's output: target/release, or wherever CARGO_TARGET_DIR points cargo (relative to the repo).
 target_dir=${CARGO_TARGET_DIR:-target}
@@ -200,7 +204,7 @@ fi
 # ---------------------------------------------------------------- start the nodes
 # The recorder first: its readers exist before the first controller_state is published, so the
 # bag starts with the run instead of with what DDS re-sends to a reader that joined late.
-start feed_recorder --ros-args -p output:="$bag"
+start feed_recorder --ros-args -p output:="$bag" "${recorder_params[@]}"
 wait_for "feed_recorder recording" 30 grep -q '^recording ' "$logs/feed_recorder.log"
 start feed_plant_sim --ros-args "${plant_params[@]}" -p mode:=realtime -p rate_hz:=1000.0 \
     -p stats_file:="$logs/feed_plant_sim.stats.json"
