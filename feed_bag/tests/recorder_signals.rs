@@ -330,6 +330,48 @@ async fn sigint_keeps_every_message_published_at_1khz() {
     );
 }
 
+/// A recorder whose process stands still for a moment (starved on a loaded machine, a debugger,
+/// SIGSTOP) misses datagrams; its reliable readers get them repaired, withhold what came after
+/// the gap meanwhile, and then hand it all over at once. With the readers' keep-last depth at
+/// 1,000 that burst overflowed it and the oldest were dropped before the next take: stopped
+/// 3.5 s here (past what its socket buffer holds at 3 × 1 kHz), 190–346 messages per topic were
+/// lost (and 343 controller_states in a fresh-clone CI run of test_departing_readers, its
+/// recorder starved ~0.2 s at 3 kHz); none at 8,192 (`SUBSCRIPTION_DEPTH`).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_recorder_stopped_for_a_moment_keeps_every_message() {
+    let work = fresh_dir("sigstop");
+    let bag = work.join("bag");
+    let mut rec = Recorder::start(99, &work, &[format!("output:={}", bag.display()), format!("topics:={THREE}")]);
+    rec.wait_line("recording ", Duration::from_secs(20));
+    let p = TestPublisher::new(99);
+    p.wait_matched(Duration::from_secs(20)).await;
+
+    let pid = rec.child.id() as libc::pid_t;
+    let (stop_at, continue_at, n) = (1000, 4500, 7000);
+    let published = publish_at_1khz(&p, n, |k| {
+        let sig = match k + 1 {
+            n if n == stop_at => libc::SIGSTOP,
+            n if n == continue_at => libc::SIGCONT,
+            _ => return true,
+        };
+        assert_eq!(unsafe { libc::kill(pid, sig) }, 0);
+        true
+    })
+    .await;
+    assert!(published.iter().all(|c| *c == n), "publishes failed: {published:?} of {n}");
+    wait_on_disk(&bag, published, Duration::from_secs(30)).await;
+    rec.signal(libc::SIGINT);
+    let status = rec.wait_exit(Duration::from_secs(20));
+    assert!(status.success(), "exit {status:?}; stderr:\n{}", rec.stderr());
+    let keys = keys(&BagReader::open(&bag).unwrap());
+    for t in [JS, CMD, CS] {
+        let mut ks = keys[t].clone();
+        ks.sort_unstable();
+        ks.dedup();
+        assert_eq!(ks, (0..n).collect::<Vec<_>>(), "{t}: every message once");
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigkill_loses_at_most_the_last_chunk_and_repair_restores_the_rest() {
     let work = fresh_dir("sigkill");

@@ -15,9 +15,15 @@ use rustdds::no_key::{Decode, DefaultDecoder, DeserializerAdapter, SimpleDataRea
 use rustdds::RepresentationIdentifier;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-/// Subscription history depth: at 1 kHz this is a second of samples the recorder may fall
-/// behind before a keep-last reader drops any.
-pub const SUBSCRIPTION_DEPTH: usize = 1000;
+/// Subscription history depth: as many samples as a RustDDS writer keeps for repair (8192, its
+/// `DEFAULT_WRITER_MAX_SAMPLES`). A reliable reader that misses datagrams (its process starved or
+/// stopped for a moment) withholds everything after the gap until the repair comes, then hands it
+/// over at once, and keep-last drops what exceeds the depth before the next take: at 1000, a
+/// recorder stopped 0.6 s during a lockstep run (~3,500 cycles/s) lost 9,964 samples, and one
+/// starved ~0.2 s lost 343 controller_states in a fresh-clone CI run of test_departing_readers;
+/// at 8192 the 0.6 s stop loses none. It costs ~20 MB more at most (peak RSS 19.5 → 39.7 MB in
+/// that lockstep run); at 1 kHz it is 8 s of samples.
+pub const SUBSCRIPTION_DEPTH: usize = 8192;
 
 /// The message types the recorder can describe in a bag (schema text and type hash).
 pub const KNOWN_TYPES: &[&str] = &[
