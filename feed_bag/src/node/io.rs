@@ -21,7 +21,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 /// over at once, and keep-last drops what exceeds the depth before the next take: at 1000, a
 /// recorder stopped 0.6 s during a lockstep run (~3,500 cycles/s) lost 9,964 samples, and one
 /// starved ~0.2 s lost 343 controller_states in a fresh-clone CI run of test_departing_readers;
-/// at 8192 the 0.6 s stop loses none. It costs ~20 MB more at most (peak RSS 19.5 → 39.7 MB in
+/// at 8192 the 0.6 s stop loses none. It costs ~16 MB more at most (peak RSS 19.5 → 35.9 MB in
 /// that lockstep run); at 1 kHz it is 8 s of samples.
 pub const SUBSCRIPTION_DEPTH: usize = 8192;
 
