@@ -8,6 +8,9 @@
 //!   spinning the last 0.1 ms before each deadline, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST;
 //! - one CPU, own network: the same in a network namespace with loopback only
 //!   (`feed_system_tests::network`; root and iproute2, else the row says it could not be made);
+//! - one CPU, own network, a listener stopped: the same with a feed_recorder beside the loop
+//!   (normal priority, unpinned) stopped for 1 s (SIGSTOP, SIGCONT) halfway: what a monitoring
+//!   tool that stands still (starved, in a debugger) costs the loop;
 //! - machine floor: the plant's own deadline loop (`feed_ros::scheduling::sleep_until`, same CPU,
 //!   loop-thread priority 51 and spin) with no DDS and no work, in a child process: the cycles this machine loses
 //!   by itself, counted as the plant counts them (a wake-up more than 0.9 period late cannot be
@@ -15,7 +18,7 @@
 //!   host deschedules for milliseconds, no program reaches 0 missed; the floor says how far.
 //!
 //! `cargo bench -p feed_system_tests --bench dds_realtime [-- SECONDS]` (default 60 s per row).
-//! Domains 217, 219, 221.
+//! Domains 217, 219, 221, 223.
 
 use feed_ros::scheduling::{self, monotonic_ns, sleep_until};
 use feed_system_tests::process::NodeProcess;
@@ -34,6 +37,8 @@ struct Setup {
     both: &'static [(&'static str, &'static str)],
     spin_s: &'static str,
     own_network: bool,
+    /// A feed_recorder beside the loop, stopped for 1 s halfway through.
+    stopped_listener: bool,
 }
 
 const ONE_CPU: Setup = Setup {
@@ -42,12 +47,17 @@ const ONE_CPU: Setup = Setup {
     both: &[("cpu_affinity", "1"), ("thread_priority", "50")],
     spin_s: "0.0001",
     own_network: false,
+    stopped_listener: false,
 };
-const SETUPS: [Setup; 3] = [
-    Setup { name: "default", env: &[], both: &[], spin_s: "0", own_network: false },
+const SETUPS: [Setup; 4] = [
+    Setup { name: "default", env: &[], both: &[], spin_s: "0", own_network: false, stopped_listener: false },
     ONE_CPU,
     Setup { name: "one CPU, own network", own_network: true, ..ONE_CPU },
+    Setup { name: "… a listener stopped 1 s", own_network: true, stopped_listener: true, ..ONE_CPU },
 ];
+
+/// How long the listener stands still.
+const LISTENER_STOP: Duration = Duration::from_secs(1);
 
 /// cycles, missed, jitter p50/p99/max [s], latency p50/p99/max [s] (none for the floor).
 struct Row {
@@ -75,6 +85,27 @@ fn run_loop(domain: u16, dir: &std::path::Path, seconds: f64, setup: &Setup) -> 
         }
     };
     let mut controller = start("feed_controller", rig::PAPER_SINE_PARAMS);
+    // The listener at the normal scheduler's priority, on any CPU, as a user's tool runs.
+    let mut listener = setup.stopped_listener.then(|| {
+        let (path, bag) = (feed_system_tests::bins::require("feed_recorder"), dir.join(format!("{label}_bag")));
+        let args = vec!["--ros-args".into(), "-p".into(), format!("output:={}", bag.display())];
+        let name = format!("{label}_feed_recorder");
+        match &network {
+            Some(n) => NodeProcess::start_in(n, &path, &name, domain, &args, dir, setup.env),
+            None => NodeProcess::start_with_env(&path, &name, domain, &args, dir, setup.env),
+        }
+    });
+    let pause = listener.as_ref().and_then(NodeProcess::pid).map(|pid| {
+        let half = Duration::from_secs_f64(seconds / 2.0);
+        std::thread::spawn(move || {
+            // The experiment's own schedule: halfway through the run, stopped, then continued.
+            std::thread::sleep(half);
+            // SAFETY: kill(2) on the listener's pid, which this process started and still holds.
+            unsafe { libc::kill(pid as libc::pid_t, libc::SIGSTOP) };
+            std::thread::sleep(LISTENER_STOP);
+            unsafe { libc::kill(pid as libc::pid_t, libc::SIGCONT) };
+        })
+    });
     let mut plant = start(
         "feed_plant_sim",
         &[("mode", "realtime"), ("rate_hz", "1000.0"), ("duration_s", &d), ("stats_file", &s), ("spin_s", setup.spin_s)],
@@ -84,6 +115,12 @@ fn run_loop(domain: u16, dir: &std::path::Path, seconds: f64, setup: &Setup) -> 
         .unwrap_or_else(|e| panic!("{e}\n{}", controller.log_tail(30)));
     assert!(status.success(), "feed_plant_sim exited with {status}\n{}", plant.log_tail(30));
     controller.assert_running();
+    if let Some(p) = pause {
+        p.join().expect("the listener's pause");
+    }
+    if let Some(l) = listener.as_mut() {
+        let _ = l.interrupt(Duration::from_secs(10));
+    }
     let st = PlantStats::read(&stats_path).unwrap();
     let j = st.jitter_s.expect("realtime stats carry jitter");
     let l = st.latency_s.expect("the plant measured no latency");
@@ -157,8 +194,8 @@ fn main() {
         );
     }
     let verdict = |ok: bool| if ok { "meets" } else { "MISSES" };
-    let floor = &rows[3].1;
-    for (name, one) in [&rows[1], &rows[2]] {
+    let floor = &rows[4].1;
+    for (name, one) in [&rows[1], &rows[2], &rows[3]] {
         println!(
             "targets ({name}): missed {} = 0 {} (the machine alone lost {} in the same time); jitter p99 {} µs ≤ 100 µs {}",
             one.missed,
@@ -174,6 +211,7 @@ fn main() {
             "default" => "default_",
             "one CPU" => "",
             "one CPU, own network" => "own_network_",
+            "… a listener stopped 1 s" => "listener_stopped_",
             _ => "floor_",
         };
         summary += &format!(
