@@ -130,6 +130,7 @@ fn main() {
         ("observer.kind", Value::string("extended_state")),
         ("pole_placement.feedforward", Value::Bool(true)),
         ("friction_compensation.mode", Value::string("adaptive")),
+        ("friction_compensation.reversal_kick", Value::Double(10.0)),
         ("mrac.adaptation_law", Value::string("least_squares")),
         ("mrac.friction_regressor", Value::Bool(true)),
     ];

@@ -128,6 +128,8 @@ pub static PARAMS: ParamTable = ParamTable {
             "Adaptive mode: rate γ of F̂c' = γ·σ·sgn(v_ref), σ the ESO's residual disturbance [V] (or the position gain times the tracking/model error)."),
         double("friction_compensation.max_v", 2.0, Range::Double { min: 0.0, max: 10.0 }, "V",
             "Adaptive mode: upper bound of the learnt Coulomb amplitude."),
+        double("friction_compensation.reversal_kick", 0.0, Range::Double { min: 0.0, max: 50.0 }, "× breakaway",
+            "Pole placement: where the reference's velocity reverses, a jerk pulse through the reversal of this many times the compensated breakaway (in volts, via the plant inverse; framed so that position, velocity and acceleration are back after four periods), and the compensation of that period the average friction over it; a reversal then does not stick whatever the observer's chatter (0 = off)."),
         double("delay_compensation_s", 0.0, Range::Double { min: 0.0, max: 0.05 }, "s",
             "Known command delay (sample to the drive applying it) the controller predicts over; 0 = none. Must be below one period."),
         flag("planned_command", true,
@@ -393,6 +395,7 @@ impl ControllerConfig {
             stribeck_velocity_mm_s: set.f64("friction_compensation.stribeck_velocity_m_s") * 1000.0,
             adaptation_rate: set.f64("friction_compensation.adaptation_rate"),
             max_v: set.f64("friction_compensation.max_v"),
+            reversal_kick: set.f64("friction_compensation.reversal_kick"),
         };
         if friction_compensation.mode == FrictionCompensationMode::Adaptive && friction_compensation.coulomb_v > friction_compensation.max_v {
             return Err(invalid("friction_compensation.coulomb_v", "the adaptive start value must not exceed friction_compensation.max_v"));

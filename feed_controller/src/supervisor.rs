@@ -36,6 +36,7 @@
 //! allocations over 10⁵ steps).
 
 use crate::law::friction_compensation::{motion_sign, FrictionCompensationMode, FrictionCompensator};
+use crate::law::reversal_kick::Kick;
 use feed_model::{LengthUnit, Millimetre};
 
 use crate::law::mrac::{MracPaper, MracRd3};
@@ -56,6 +57,11 @@ pub const SAMPLE_PERIOD_TOLERANCE: f64 = 0.05;
 /// Samples over which the measured spacing is averaged before it is compared (one late sample is
 /// jitter, not a wrong rate).
 const SAMPLE_PERIOD_AVERAGE_SAMPLES: f64 = 50.0;
+
+/// The reversal kick stands down while more than this share of the recent samples (the
+/// average over `SAMPLE_PERIOD_AVERAGE_SAMPLES`) came after a gap: 1.5 gaps in 50 samples; at
+/// 10 % loss it is 0.09, and a single gap raises it to 0.02 (see `reversal_kick`).
+pub const KICK_MAX_GAP_SHARE: f64 = 0.03;
 
 pub use crate::law::MAX_BRIDGED_PERIODS;
 
@@ -459,14 +465,14 @@ impl Supervisor {
             return (f64::NAN, f64::NAN);
         }
         let next_s = time_s + self.config.period_s;
-        let (r, ahead) = self.reference_mm(next_s, self.reference.peek(next_s));
+        let (r, ahead, kick) = self.reference_mm(next_s, self.reference.peek(next_s));
         let active = active_law(&self.config);
         let law = match active {
             ActiveLaw::PolePlacement => self.pole_placement.clone().update(y_mm, &r),
             ActiveLaw::MracPaper => self.mrac_paper.clone().update(y_mm, &r),
             ActiveLaw::MracRd3 => self.mrac_rd3.clone().update(y_mm, &r),
         };
-        let compensation_v = self.friction_command_v(active, &ahead) + self.thrust.command_v(Millimetre::to_metres(y_mm));
+        let compensation_v = self.friction_command_v(active, &r, &ahead, kick.is_some()) + self.thrust.command_v(Millimetre::to_metres(y_mm));
         let limit = self.config.model.command_limit_v;
         let command = (law.command_v + compensation_v + self.offset_v).clamp(-limit, limit);
         (command, command - compensation_v)
@@ -476,12 +482,18 @@ impl Supervisor {
     /// reference one period on (the friction compensation's sign). The command holds from
     /// t + δ over one period: feed-forward acts at its middle, the friction sign is the one the
     /// axis must have at its end.
-    fn reference_mm(&self, time_s: f64, reference: ReferenceSample) -> (ReferenceMm, ReferenceSample) {
+    ///
+    /// With a reversal kick (`friction_compensation.reversal_kick`) these are the kicked
+    /// reference's; `r.position`, `r.velocity` and `r.acceleration` (the error the node
+    /// reports, the adaptation's sign, the observer's hold) stay the reference's own.
+    fn reference_mm(&self, time_s: f64, reference: ReferenceSample) -> (ReferenceMm, ReferenceSample, Option<Kick>) {
         let dt = self.config.period_s;
         let delay = self.config.delay_compensation_s;
-        let start = if delay > 0.0 { self.reference.peek(time_s + delay) } else { reference };
-        let half = self.reference.peek(time_s + delay + 0.5 * dt);
-        let ahead = self.reference.peek(time_s + delay + dt);
+        let kick = self.reversal_kick(time_s + delay);
+        let shaped = |sample: ReferenceSample, at_s: f64| kick.map_or(sample, |k| k.shape(sample, at_s));
+        let start = shaped(if delay > 0.0 { self.reference.peek(time_s + delay) } else { reference }, time_s + delay);
+        let half = shaped(self.reference.peek(time_s + delay + 0.5 * dt), time_s + delay + 0.5 * dt);
+        let ahead = shaped(self.reference.peek(time_s + delay + dt), time_s + delay + dt);
         let r = ReferenceMm {
             position: Millimetre::from_metres(reference.position_m),
             velocity: Millimetre::from_metres(reference.velocity_m_s),
@@ -495,7 +507,26 @@ impl Supervisor {
                 mid_jerk: Millimetre::from_metres(ahead.acceleration_m_s2 - start.acceleration_m_s2) / dt,
             },
         };
-        (r, ahead)
+        (r, ahead, kick)
+    }
+
+    /// The kick for a reversal of the reference around the command period from `boundary_s`.
+    /// It acts through pole placement's plant-inverse feed-forward (the MRAC laws have none and
+    /// do not see it), whichever law drives: a switch from pole placement continues its own step.
+    ///
+    ///
+    /// Not while the loop loses samples steadily (more than [`KICK_MAX_GAP_SHARE`] of the recent
+    /// ones came after a gap; an odd missed period does not count): a kick is four commands of up
+    /// to ±3 V whose sum is nothing, where samples are lost commands are too, and a drive without
+    /// a plan holds the last one, a pulse a period longer. Kicking on at 10 % loss of samples and
+    /// commands, precision.yaml peaked at 0.15 mm, against 0.084 mm without the kick.
+    fn reversal_kick(&self, boundary_s: f64) -> Option<Kick> {
+        let kick = self.friction.config().reversal_kick;
+        if kick == 0.0 || self.gap_share > KICK_MAX_GAP_SHARE {
+            return None;
+        }
+        let jerk_mm_s3 = kick * self.friction.breakaway_v() * self.config.model.gain;
+        Kick::find(|t| self.reference.peek(t), boundary_s, self.config.period_s, Millimetre::to_metres(jerk_mm_s3))
     }
 
     fn update_laws(&mut self, time_s: f64, period_s: f64, position_m: f64, measurement_time_s: f64) -> ControllerOutput {
@@ -535,7 +566,7 @@ impl Supervisor {
             self.end_hole();
         }
         self.track_sample_period(time_s);
-        let (r, ahead) = self.reference_mm(time_s, reference);
+        let (r, ahead, kick) = self.reference_mm(time_s, reference);
         if missing > 0 && missing <= MAX_BRIDGED_PERIODS {
             // Samples were lost (the stamps advanced by more than a period): the drive applied
             // the planned command meanwhile (or held the last); every law is advanced over those
@@ -566,7 +597,7 @@ impl Supervisor {
         if !thrust.cutting {
             self.adapt_friction(active, &r, y_mm, &law);
         }
-        let friction_v = self.friction_command_v(active, &ahead);
+        let friction_v = self.friction_command_v(active, &r, &ahead, kick.is_some());
         let thrust_v = thrust.command_v;
         let compensation_v = friction_v + thrust_v;
         let law_command_v = if law.command_v.is_finite() { law.command_v + compensation_v } else { 0.0 };
@@ -642,8 +673,13 @@ impl Supervisor {
     /// The friction compensation for the coming period. Pole placement follows r, so the sign is
     /// r's one sample ahead; MRAC follows its reference model, so it is ym's (extrapolated one
     /// sample: ẏm + Ts·ÿm). Least squares with the friction regressor compensates by itself.
-    fn friction_command_v(&self, active: ActiveLaw, ahead: &ReferenceSample) -> f64 {
+    /// In a period a reversal kick carries through a reversal, the average over the period.
+    fn friction_command_v(&self, active: ActiveLaw, r: &ReferenceMm, ahead: &ReferenceSample, kicked: bool) -> f64 {
         let dt = self.config.period_s;
+        if kicked && active == ActiveLaw::PolePlacement {
+            let end = (Millimetre::from_metres(ahead.velocity_m_s), Millimetre::from_metres(ahead.acceleration_m_s2));
+            return self.friction.period_average_v((r.feedforward.velocity, r.feedforward.acceleration), end);
+        }
         let (v, a) = match active {
             ActiveLaw::PolePlacement => (Millimetre::from_metres(ahead.velocity_m_s), Millimetre::from_metres(ahead.acceleration_m_s2)),
             ActiveLaw::MracPaper => (self.mrac_paper.reference_model_velocity_mm_s(), Millimetre::from_metres(ahead.acceleration_m_s2)),

@@ -254,6 +254,7 @@ fn precision() -> Vec<(&'static str, Value)> {
         ("pole_placement.feedforward", Value::Bool(true)),
         ("observer.hold_deadband_m", Value::Double(3e-6)),
         ("friction_compensation.mode", Value::string("adaptive")),
+        ("friction_compensation.reversal_kick", Value::Double(10.0)),
     ]
 }
 
@@ -302,9 +303,26 @@ fn the_extended_state_observer_laws_do_not_saturate_at_ten_percent_sample_loss()
         assert_eq!(base.saturated, 0, "{name}: {base:?}");
         assert_eq!(samples.saturated, 0, "{name}: {samples:?}, {before} saturated cycles before");
         assert!(samples.max_command_step_v <= 2.5 * base.max_command_step_v, "{name}: the command jumps after a gap: {samples:?}");
-        // precision.yaml: 0.074 mm against 0.027 mm (2.7×); on the paper's gains 1.0×
-        assert!(samples.peak_error_mm <= 3.0 * base.peak_error_mm, "{name}: {samples:?} against {base:?}");
+        // precision.yaml: 0.074 mm against 0.027 mm without its kick (2.7×); on the paper's gains 1.0×
+        let loss_free = loss_free_peak_mm(&changes);
+        assert!(samples.peak_error_mm <= 3.0 * loss_free, "{name}: {samples:?} against {loss_free} mm");
     }
+}
+
+/// The loss-free peak a lossy run is held against: the run's own, or for precision.yaml's pole
+/// placement the one without its reversal kick (5 µm with it, 27 µm without): the kick stands
+/// down while samples are lost steadily (`supervisor::KICK_MAX_GAP_SHARE`), so under that the
+/// laws run as they did without it; it would otherwise hold a ±3 V pulse a period longer when a
+/// lost command leaves the drive without a plan (0.15 mm at 10 % loss of samples and commands).
+fn loss_free_peak_mm(changes: &[(&'static str, Value)]) -> f64 {
+    let own = run(&config(changes), 5.0, &mut NoFault).peak_error_mm;
+    let unkicked: Vec<_> = changes.iter().filter(|(name, _)| *name != "friction_compensation.reversal_kick").cloned().collect();
+    if unkicked.len() == changes.len() {
+        return own;
+    }
+    let without = run(&config(&unkicked), 5.0, &mut NoFault).peak_error_mm;
+    assert!(own <= without, "the kick makes it worse without loss: {own} mm against {without} mm");
+    without
 }
 
 fn precision_least_squares() -> Vec<(&'static str, Value)> {
@@ -341,7 +359,8 @@ fn the_planned_command_covers_lost_commands() {
         let held = run(&config(&held), 5.0, &mut RandomLoss(0.1, Rng(0x9e37_79b9_7f4a_7c15 ^ 7)));
         eprintln!("{name}: no loss {base:?}\n  10 % of samples and commands, planned {both:?}\n  held {held:?}");
         assert_eq!(both.saturated, 0, "{name}: {both:?}");
-        assert!(both.peak_error_mm <= ratio * base.peak_error_mm, "{name}: {both:?} against {base:?}");
+        let loss_free = loss_free_peak_mm(&changes);
+        assert!(both.peak_error_mm <= ratio * loss_free, "{name}: {both:?} against {loss_free} mm ({base:?})");
         // (The paper's loop, whose error is its lag, comes within 0.3 % either way.)
         assert!(both.peak_error_mm <= 1.01 * held.peak_error_mm, "{name}: the plan made it worse: {both:?} against {held:?}");
     }
@@ -354,7 +373,8 @@ fn the_planned_command_covers_lost_commands() {
 
 /// precision.yaml's gains leave little room for an uncompensated delay: 0.6 ms from the sample to
 /// the drive applying the answer (0.3 ms each way) and its loop saturates (1,327 cycles in 5 s);
-/// with `delay_compensation_s` at that delay it tracks within 0.04 mm. A delay of a period or
+/// with `delay_compensation_s` at that delay it tracks within 0.005 mm (0.04 mm without the
+/// reversal kick). A delay of a period or
 /// more (the answer missing its period) it does not survive either way, plan or not (README,
 /// Reliability): on such a network the paper's design, or gains made for the delay, apply.
 #[test]

@@ -54,6 +54,9 @@ pub struct FrictionCompensationConfig {
     pub adaptation_rate: f64,
     /// [friction_compensation.max_v] bound of the learnt Coulomb amplitude.
     pub max_v: f64,
+    /// [friction_compensation.reversal_kick] the jerk pulse at a velocity reversal, in multiples
+    /// of the compensated breakaway (0 = off; see [`crate::law::reversal_kick`]).
+    pub reversal_kick: f64,
 }
 
 impl Default for FrictionCompensationConfig {
@@ -65,6 +68,7 @@ impl Default for FrictionCompensationConfig {
             stribeck_velocity_mm_s: 5.0,
             adaptation_rate: 20.0,
             max_v: 2.0,
+            reversal_kick: 0.0,
         }
     }
 }
@@ -130,6 +134,28 @@ impl FrictionCompensator {
         sign * (coulomb + stribeck * (-ratio * ratio).exp())
     }
 
+    /// The breakaway level the compensation assumes [V]: Coulomb plus the whole Stribeck excess
+    /// (0 when off).
+    pub fn breakaway_v(&self) -> f64 {
+        self.command_v(0.0, 1.0)
+    }
+
+    /// The compensation for a command period whose reference moves with `(velocity, acceleration)`
+    /// at its start and at its end (mm/s, mm/s²): where the direction reverses inside it, the
+    /// friction the axis meets on average over the period (the old direction's up to the
+    /// crossing, linearly interpolated, the new one's after); otherwise `command_v` at its end.
+    /// For a period a [`crate::law::reversal_kick`] carries through the reversal: without one, a
+    /// compensation below breakaway there lets the axis stick.
+    pub fn period_average_v(&self, start: (f64, f64), end: (f64, f64)) -> f64 {
+        let at_end = self.command_v(end.0, end.1);
+        let (from, to) = (motion_sign(start.0, start.1), motion_sign(end.0, end.1));
+        if from == 0.0 || to == 0.0 || from == to {
+            return at_end;
+        }
+        let before = (start.0 / (start.0 - end.0)).clamp(0.0, 1.0);
+        before * self.command_v(start.0, start.1) + (1.0 - before) * at_end
+    }
+
     /// The part of `command_v` (a compensation this compensator gave) beyond what the configured
     /// amplitudes would give: what adaptation learnt beyond the nominal friction (0 unless
     /// adaptive). While drilling it is thrust the adaptation took for friction, since both oppose
@@ -175,6 +201,17 @@ mod tests {
         assert!(f.learnt_excess_v(u) > 1.5, "Stribeck scales with it");
         let fixed = FrictionCompensator::new(&FrictionCompensationConfig { mode: FrictionCompensationMode::Fixed, ..config });
         assert_eq!(fixed.learnt_excess_v(fixed.command_v(2.0, 0.0)), 0.0);
+    }
+
+    #[test]
+    fn a_period_holding_a_reversal_gets_the_average_friction_of_its_two_parts() {
+        let c = FrictionCompensator::new(&FrictionCompensationConfig { mode: FrictionCompensationMode::Fixed, stribeck_v: 0.0, ..Default::default() });
+        // 3 mm/s forward at the start, 1 mm/s backward at the end: forward for ¾ of it.
+        assert!((c.period_average_v((3.0, -4000.0), (-1.0, -4000.0)) - 0.2 * (0.75 - 0.25)).abs() < 1e-12);
+        assert_eq!(c.period_average_v((3.0, -4000.0), (1.0, -4000.0)), 0.2, "no reversal: the end's");
+        assert_eq!(c.period_average_v((0.0, 0.0), (-1.0, 0.0)), -0.2, "from rest: the end's");
+        assert!((c.breakaway_v() - 0.2).abs() < 1e-15);
+        assert_eq!(FrictionCompensator::new(&FrictionCompensationConfig::default()).breakaway_v(), 0.0);
     }
 
     #[test]

@@ -5,6 +5,7 @@
 pub mod friction_compensation;
 pub mod mrac;
 pub mod pole_placement;
+pub mod reversal_kick;
 pub mod thrust_compensation;
 
 /// The reference at one sample, in mm, with its analytic derivatives.
