@@ -370,3 +370,52 @@ fn switches_to_least_squares_at_any_point_of_the_sine_settle() {
     }
     assert!(guarded.len() <= 3, "{guarded:?}");
 }
+
+/// The reversal kick (`friction_compensation.reversal_kick`): with it no velocity reversal of the
+/// sine sticks, at any friction level, sine phase (eighths of a sample) or command delay, and the
+/// minute's RMS hardly moves with the delay's last µs; without it a third of them stick and the
+/// RMS is a chaotic statistic (see `reversal_kick.rs`). Each run counts the periods the plant
+/// ends stuck within 3 ms of a reversal of the reference (friction ×k as in the other tests:
+/// the plant's, the compensation keeping its nominal settings).
+#[test]
+fn with_the_reversal_kick_no_reversal_sticks_and_the_error_is_steady() {
+    let run = |extra: &[String], phase_rad: f64, delay_s: f64, duration_s: f64| -> (usize, f64) {
+        let mut all = extra.to_vec();
+        all.push(format!("feed_plant_sim.command_delay_s={delay_s}"));
+        let args = SimArgs { params_files: vec![precision_yaml()], sets: all, reference_yaml: Some(sine(phase_rad)), duration_s: Some(duration_s), ..SimArgs::default() };
+        let mut sim = ClosedLoop::new(&SimSetup::from_args(&args).unwrap()).unwrap();
+        let (mut stuck, mut sq, mut n) = (0, 0.0, 0usize);
+        for _ in 0..sim.steps_for(duration_s) {
+            let r = sim.step();
+            let t = r.stamp_ns as f64 * 1e-9;
+            if t >= 1.0 {
+                // Within 3 ms of a reversal the sine moves slower than 7.9 m/s² · 3 ms.
+                stuck += usize::from(r.plant_after.stuck && r.output.reference_velocity_m_s.abs() < 0.024);
+                sq += r.output.tracking_error_m.powi(2);
+                n += 1;
+            }
+        }
+        (stuck, (sq / n as f64).sqrt())
+    };
+    let eighth = |k: u32| f64::from(k) * std::f64::consts::TAU * SINE_HZ * 1e-3 / 8.0;
+    for level in [0.5, 1.0, 2.0] {
+        let friction = friction_sets(level);
+        for k in 0..8 {
+            for delay_s in [0.0, 65e-6, 150e-6] {
+                let (stuck, rms) = run(&friction, eighth(k), delay_s, 10.0);
+                assert_eq!(stuck, 0, "friction ×{level}, phase {k}/8 sample, delay {delay_s} s: RMS {rms}");
+                assert!(rms < 1.3e-6, "friction ×{level}, phase {k}/8, delay {delay_s} s: RMS {rms} m");
+            }
+        }
+    }
+    // Without the kick reversals stick, so this test can fail.
+    let off = sets(&["feed_controller.friction_compensation.reversal_kick=0"], &friction_sets(1.0));
+    let (stuck, rms) = run(&off, 0.0, 65e-6, 10.0);
+    println!("friction ×1 without the kick: {stuck} stuck periods, RMS {:.2} µm", rms * 1e6);
+    assert!(stuck > 10 && rms > 1.5e-6, "{stuck}, {rms} m");
+    // Over a minute, delays 0.3 µs apart: the spread of the RMS a DDS loop is compared with.
+    let rms: Vec<f64> = [64.4e-6, 64.7e-6, 65.0e-6, 65.3e-6, 65.6e-6].iter().map(|&d| run(&friction_sets(1.0), 0.0, d, 61.0).1).collect();
+    let (lo, hi) = (rms.iter().cloned().fold(f64::INFINITY, f64::min), rms.iter().cloned().fold(0.0, f64::max));
+    println!("60 s RMS at 64.4–65.6 µs: {:.3}–{:.3} µm", lo * 1e6, hi * 1e6);
+    assert!(hi / lo < 1.05, "{rms:?}");
+}

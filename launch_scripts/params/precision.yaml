@@ -9,7 +9,7 @@
 # Figures (feed_sim, r = 50 sin 4πt mm, 1 kHz, peaks over the last 2 s of 20 s, worst over four
 # sine phases ¼ sample apart; friction ×k = paper.yaml's Coulomb 0.2 V + Stribeck 0.1 V times k,
 # the compensation keeping its own nominal settings), checked by feed_sim/tests/precision.rs:
-#   pole placement r − y:  no friction 0.002 mm, ×0.5 0.027, ×1 0.027, ×2 0.032 mm
+#   pole placement r − y:  no friction 0.002 mm, ×0.5 0.002, ×1 0.005, ×2 0.009 mm
 #   MRAC (least squares) y − ym:  no friction 0.005 mm, ×0.5…×2 ≤ 0.041 mm (the README's table)
 # Over a network, set delay_compensation_s to the delay from the sample to the drive applying
 # its answer: 0.6 ms uncompensated and this loop saturates; a period or more it does not survive.
@@ -38,7 +38,7 @@
     # Coulomb amplitude learnt from the ESO's residual d̂·sgn(v_ref); the sign for the coming
     # period is the reference velocity's one sample ahead (ties at v = 0 by the acceleration), so
     # a reversal on the sampling grid does not stick. The ESO alone leaves 0.035–0.078 mm at
-    # friction ×0.5…×2; learnt, 0.027–0.032 mm.
+    # friction ×0.5…×2; learnt, 0.027–0.032 mm; with the reversal kick, 0.002–0.009 mm.
     friction_compensation:
       mode: adaptive
       coulomb_v: 0.2
@@ -46,6 +46,12 @@
       stribeck_velocity_m_s: 0.005
       adaptation_rate: 20.0
       max_v: 2.0
+      # At each velocity reversal a jerk pulse of 10 × the learnt breakaway (3 V at friction ×1)
+      # carries the axis through v = 0, and that period's compensation is the friction it meets
+      # on average. Without it the ±0.3–0.5 V the ESO chatters on the 1 µm encoder decides at
+      # random whether a reversal sticks (a third did; 20–30 µm each): RMS 2.0–3.3 µm, peaks
+      # 27–35 µm; with it no reversal sticks: RMS 0.7–1.2 µm, peaks 2.5–10 µm.
+      reversal_kick: 10.0
     # --- MRAC ----------------------------------------------------------------------------------
     # Relative-degree-3 structure with recursive least squares on the direct input-error model
     # Wm·u = θᵀ[y, Wm·ω1, Wm·y, Wm·ω2] (the paper's future work): e0 < 0.01 mm within 0.15 s
