@@ -4,9 +4,10 @@
 //! Replaying the run's own command timing, feed_sim is the run to the bit, for pole placement as
 //! in the paper and with precision.yaml. With `command_delay_s` = the loop's median latency
 //! measured in the same run, the RMS of r − y over the last 2 s of 6 s is within 10 % for the
-//! paper's design. precision.yaml's few µm (over the last 60 s of 62 s) are chaotic: one run's
-//! RMS scatters more than 10 % with any perturbation, so they are held within 30 % here (see
-//! `judge`; issue 11 asks for 10 %).
+//! paper's design. precision.yaml's sub-µm RMS (over the last 60 s of 62 s) is feed_sim's at the
+//! median within 1 % with every answer's delay set to the median and no period missed; the
+//! loop's own jitter adds 16–22 % to it, so the run is held within 30 % (see `judge`; issue 11
+//! asks for 10 %).
 //!
 //! Nothing observes the loop's topics: the plant records its true position at every period
 //! (`delay_trace_file`), the replay must reproduce each to the bit, and the replay's tracking
@@ -37,14 +38,10 @@ struct Span {
 /// The paper's design: mm of lag, the same in every period; 2 s judge it exactly.
 const PAPER_SPAN: Span = Span { duration_s: 6.0, window_s: 2.0 };
 
-/// precision.yaml's few µm of RMS come from the four velocity reversals a second on the 2 Hz
-/// sine, where friction acts and whose µm are chaotic (stick-slip under the encoder's 1 µm
-/// steps: a µs more or less of delay is another trajectory with the same statistics). Over 2 s
-/// one feed_sim run's RMS scatters by ±17 % with the delay's last µs (1.7–3.5 µm between 100 and
-/// 140 µs), over 60 s by ±7 % (1.99–2.30 µm at 64.5–65.5 µs, 0.1 µs apart). The DDS loop's own
-/// jitter and its odd missed period scatter it more: over 20 s its ratio to feed_sim at the
-/// median was 0.95–1.19 in seven runs, over 60 s 1.045–1.098 in four, 1.072 and 1.206 in two
-/// more, over 120 s 0.99–1.10 in five (see `judge` for what moves it).
+/// precision.yaml's µm of RMS came from the four velocity reversals a second on the 2 Hz sine,
+/// chaotic stick-slip before its reversal kick: over 60 s one feed_sim run's RMS scattered ±7 %
+/// with the delay's last 0.1 µs, and the DDS run's ratio to feed_sim at the median was
+/// 0.95–1.21. With the kick the minute is steady to ±0.3 % (see `judge` for what is left).
 const PRECISION_SPAN: Span = Span { duration_s: 62.0, window_s: 60.0 };
 const ONE_CPU: &[(&str, &str)] = &[("cpu_affinity", "1"), ("thread_priority", "50")];
 const ENV: &[(&str, &str)] = &[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")];
@@ -144,8 +141,9 @@ struct SimRun {
 }
 
 /// feed_sim's RMS at `command_delay_s`, pooled over nine runs 1 µs apart around it: a measured
-/// median is no finer than that, and where the error is chaotic (precision.yaml) one run's RMS
-/// scatters with the delay's last µs; nine bring the estimate's own scatter to about 1 %.
+/// median is no finer than that, and where the error is chaotic (precision.yaml before its
+/// reversal kick) one run's RMS scatters with the delay's last µs; nine bring the estimate's own
+/// scatter to about 1 %.
 fn sim_rms_around(controller_params: Option<&PathBuf>, span: Span, command_delay_s: f64) -> f64 {
     let squares: Vec<f64> = (-4..=4)
         .map(|k| sim_rms(controller_params, span, (command_delay_s + k as f64 * 1e-6).max(0.0), None).rms_m.powi(2))
@@ -290,15 +288,16 @@ fn first_position_mismatch(run_m: &[f64], replayed_m: &[f64]) -> Option<String> 
 /// Then, the paper's design within 10 % of feed_sim at the median latency (feed_sim pooled over
 /// nine delays 1 µs apart); its mm of lag hardly depend on the delay (p99 is within 0.1 %).
 ///
-/// precision.yaml's few µm are a statistic of chaotic stick-slip at the velocity reversals (a
-/// reversal breaks away at once, or sticks a sample and lunges ~25 µm; seconds with few lunges
-/// have 1 µm of RMS, with many 3 µm), and what a constant delay lacks moves it by more than the
-/// issue's 10 %. Measured offline on the trace of the CI run at 1.206 (median 65 µs, five missed
-/// periods): its replay with the five made normal is feed_sim at the median to the bit
-/// (2.13 µm); with one of them back 2.48 µm, with each of the others 1.93–2.20 µm; with every
-/// delay the median but all five kept 2.56 µm, the run 2.63 µm. And where the latency is
-/// bimodal (that run: p25 59 µs, p50 65, p75 100, mean 79) its spread weighs in: the run's own
-/// delays reordered gave 2.27–2.83 µm in twelve replays. It is held within `tolerance`, 30 %.
+/// precision.yaml's error is below a µm of RMS since its reversal kick (before, a statistic of
+/// chaotic stick-slip at the velocity reversals, scattering ±7 % with the delay's last 0.1 µs).
+/// It is steady now (±0.3 % over delays 0.3 µs apart), and what is left between the loop and
+/// feed_sim at its median latency is the loop's jitter itself: each answer's own delay, 40–140 µs
+/// on this host. Replaying a run's trace offline with every delay set to the median gives
+/// feed_sim at the median within 1 % (0.79 against 0.80 µm), the run's own delays 0.93 µm; the
+/// same 16–18 % whatever the kick (5–14 × breakaway), the observer's poles (−600 to −1500) or the
+/// delay compensated. Missed periods add theirs (13 of 62,000: the replay with every delay the
+/// median 1.117× feed_sim, the run 1.188×). So the run is held within `tolerance`, 30 %
+/// (1.160–1.219 in five runs; issue 11 asks 10 %).
 ///
 /// A disturbed run is judged within a factor of two; for precision.yaml, whose extended-state
 /// observer bridges a missed plant period by prediction alone (issue 13: 60 missed periods of
