@@ -249,6 +249,18 @@ async fn wait_on_disk_for<const N: usize>(dir: &Path, topics: [&str; N], want: [
     panic!("bag {} holds {have:?} messages on {topics:?}, not {want:?}, after {timeout:?}", dir.display());
 }
 
+/// Whether the bag on disk shows `want` messages on the loop's three topics within `timeout`.
+async fn on_disk_within(dir: &Path, want: [u64; 3], timeout: Duration) -> bool {
+    let deadline = Instant::now() + timeout;
+    while Instant::now() < deadline {
+        if BagReader::open(dir).is_ok_and(|r| [JS, CMD, CS].map(|t| count(&r, t)) == want) {
+            return true;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    false
+}
+
 /// Waits until the bag on disk shows `want` messages on the loop's three topics.
 async fn wait_on_disk(dir: &Path, want: [u64; 3], timeout: Duration) {
     wait_on_disk_for(dir, [JS, CMD, CS], want, timeout).await
@@ -359,7 +371,36 @@ async fn a_recorder_stopped_for_a_moment_keeps_every_message() {
     })
     .await;
     assert!(published.iter().all(|c| *c == n), "publishes failed: {published:?} of {n}");
-    wait_on_disk(&bag, published, Duration::from_secs(30)).await;
+    if !on_disk_within(&bag, published, Duration::from_secs(30)).await {
+        // Seen once in a full suite run (952 per topic, the messages before the stop, and
+        // nothing after in 30 s), never alone: say what the recorder was doing.
+        let state = |pid: libc::pid_t| {
+            let threads = std::fs::read_dir(format!("/proc/{pid}/task")).map(|d| d.count()).unwrap_or(0);
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+            let wchans: Vec<String> = std::fs::read_dir(format!("/proc/{pid}/task"))
+                .into_iter()
+                .flatten()
+                .flatten()
+                .map(|t| {
+                    let comm = std::fs::read_to_string(t.path().join("comm")).unwrap_or_default();
+                    let wchan = std::fs::read_to_string(t.path().join("wchan")).unwrap_or_default();
+                    format!("{}:{}", comm.trim(), wchan.trim())
+                })
+                .collect();
+            format!("{threads} threads, stat {stat}, {wchans:?}")
+        };
+        let before = state(pid);
+        rec.signal(libc::SIGINT);
+        let exited = (0..1000).find_map(|_| {
+            std::thread::sleep(Duration::from_millis(10));
+            rec.child.try_wait().unwrap()
+        });
+        let counts = BagReader::open(&bag).map(|r| [JS, CMD, CS].map(|t| count(&r, t)));
+        panic!(
+            "after 30 s the bag holds fewer than {published:?}; the recorder then: {before}; after SIGINT: exit {exited:?}, bag {counts:?}; stderr:\n{}",
+            rec.stderr()
+        );
+    }
     rec.signal(libc::SIGINT);
     let status = rec.wait_exit(Duration::from_secs(20));
     assert!(status.success(), "exit {status:?}; stderr:\n{}", rec.stderr());
