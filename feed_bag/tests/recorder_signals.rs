@@ -235,30 +235,25 @@ fn count(r: &BagReader, topic: &str) -> u64 {
 
 /// Waits until the bag on disk (torn, still being written) shows `want[i]` messages on `topics[i]`.
 async fn wait_on_disk_for<const N: usize>(dir: &Path, topics: [&str; N], want: [u64; N], timeout: Duration) {
+    if let Err(have) = on_disk_within(dir, topics, want, timeout).await {
+        panic!("bag {} holds {have:?} messages on {topics:?}, not {want:?}, after {timeout:?}", dir.display());
+    }
+}
+
+/// Polls the bag on disk until it shows `want` messages on `topics`; after `timeout`, what it held.
+async fn on_disk_within<const N: usize>(dir: &Path, topics: [&str; N], want: [u64; N], timeout: Duration) -> Result<(), [u64; N]> {
     let deadline = Instant::now() + timeout;
     let mut have = [0; N];
     while Instant::now() < deadline {
         if let Ok(r) = BagReader::open(dir) {
             have = topics.map(|t| count(&r, t));
             if have == want {
-                return;
+                return Ok(());
             }
         }
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
-    panic!("bag {} holds {have:?} messages on {topics:?}, not {want:?}, after {timeout:?}", dir.display());
-}
-
-/// Whether the bag on disk shows `want` messages on the loop's three topics within `timeout`.
-async fn on_disk_within(dir: &Path, want: [u64; 3], timeout: Duration) -> bool {
-    let deadline = Instant::now() + timeout;
-    while Instant::now() < deadline {
-        if BagReader::open(dir).is_ok_and(|r| [JS, CMD, CS].map(|t| count(&r, t)) == want) {
-            return true;
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-    false
+    Err(have)
 }
 
 /// Waits until the bag on disk shows `want` messages on the loop's three topics.
@@ -371,7 +366,7 @@ async fn a_recorder_stopped_for_a_moment_keeps_every_message() {
     })
     .await;
     assert!(published.iter().all(|c| *c == n), "publishes failed: {published:?} of {n}");
-    if !on_disk_within(&bag, published, Duration::from_secs(30)).await {
+    if on_disk_within(&bag, [JS, CMD, CS], published, Duration::from_secs(30)).await.is_err() {
         // Seen once in a full suite run (952 per topic, the messages before the stop, and
         // nothing after in 30 s), never alone: say what the recorder was doing.
         let state = |pid: libc::pid_t| {

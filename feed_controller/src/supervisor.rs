@@ -514,7 +514,6 @@ impl Supervisor {
     /// It acts through pole placement's plant-inverse feed-forward (the MRAC laws have none and
     /// do not see it), whichever law drives: a switch from pole placement continues its own step.
     ///
-    ///
     /// Not while the loop loses samples steadily (more than [`KICK_MAX_GAP_SHARE`] of the recent
     /// ones came after a gap; an odd missed period does not count): a kick is four commands of up
     /// to ±3 V whose sum is nothing, where samples are lost commands are too, and a drive without

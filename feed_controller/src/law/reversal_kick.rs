@@ -27,6 +27,7 @@
 //!
 //! Plain arithmetic on the reference (SI) and the command grid: no allocation, no state.
 
+use crate::law::friction_compensation::motion_sign;
 use crate::reference::ReferenceSample;
 
 /// The jerk pattern over the four periods, in units of the kick's jerk.
@@ -102,18 +103,11 @@ impl Kick {
     }
 }
 
-/// The reference's direction of motion, ties within [`TIE_S`] of a zero crossing broken by the
-/// acceleration (0 at rest).
+/// The reference's direction of motion ([`motion_sign`]), a velocity within [`TIE_S`] of its
+/// zero crossing counting as the tie there.
 fn direction(s: &ReferenceSample) -> f64 {
     let (v, a) = (s.velocity_m_s, s.acceleration_m_s2);
-    let toward = if v.abs() <= a.abs() * TIE_S { a } else { v };
-    if toward > 0.0 {
-        1.0
-    } else if toward < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    motion_sign(if v.abs() <= a.abs() * TIE_S { 0.0 } else { v }, a)
 }
 
 #[cfg(test)]
